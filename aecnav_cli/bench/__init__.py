@@ -1,0 +1,1 @@
+"""Episodes, metrics, executors, ablation grids and reports."""

@@ -1,0 +1,38 @@
+"""The whole AECNav plugin contract.
+
+A plugin is a module listed under the ``aecnav`` entry-point group that implements the hooks below
+with ``@hookimpl``. The built-in backends are plugins of exactly this kind.
+
+    from aecnav_cli.hookspecs import hookimpl
+
+    @hookimpl
+    def register_backends(register):
+        register("detector", "my-detector", settings=MySettings,
+                 factory="my_package.detector:MyDetector", description="...")
+"""
+
+from __future__ import annotations
+
+import pluggy
+
+hookspec = pluggy.HookspecMarker("aecnav")
+hookimpl = pluggy.HookimplMarker("aecnav")
+
+
+@hookspec
+def register_backends(register):
+    """Register the backends this plugin provides.
+
+    Call ``register(kind, name, *, settings, factory, description)`` once per backend:
+
+    - ``kind``: one of ``"encoder"``, ``"detector"``, ``"sim"``, ``"robot"``.
+    - ``name``: what a config selects with ``type: name``; unique per kind over all plugins.
+    - ``settings``: a pydantic model class (``extra="forbid"``, every field with a description)
+      that validates the rest of the config section.
+    - ``factory``: ``"module:attr"``, resolved on first use; called as ``factory(settings)`` and
+      returning a :class:`~aecnav_cli.kinds.World`, ``Encoder`` or ``Detector``.
+    - ``description``: one line, shown by ``aecnav plugins``.
+
+    The module that implements this hook must import nothing heavy (no torch, cv2, open3d):
+    ``aecnav --help`` and ``aecnav plugins`` load every plugin.
+    """

@@ -1,0 +1,1 @@
+"""The AECNav method (paper Sec. III), independent of any backend."""

@@ -1,0 +1,103 @@
+"""The method's parameters, under the paper's names, with the defaults of docs/METHOD.md.
+
+These models are the bridge from paper to code: every symbol of Sec. III appears here once, with
+the equation it belongs to. They import pydantic only.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class GateConfig(_Section):
+    """Evidence-gated perception (Sec. III-A)."""
+
+    tau_gate: float = Field(0.08, description="run the detector only when the max patch score exceeds tau_gate (Sec. III-A)")
+    enabled: bool = Field(True, description="False runs the detector on every frame (the paper's 'no gate' row of Table III)")
+
+
+class EvidenceConfig(_Section):
+    """Evidence consolidation (Sec. III-B, Eq. 4-6) and the stop rule."""
+
+    tau_det: float = Field(0.4, description="detections with max(s_g, s_conf) below tau_det are discarded")
+    r_assoc: float = Field(0.75, description="association radius in metres: an instance joins the nearest cluster closer than this")
+    l_min: float = Field(-4.0, description="lower clamp of the log-odds belief l(C_k), Eq. 5")
+    l_max: float = Field(4.0, description="upper clamp of the log-odds belief l(C_k), Eq. 5")
+    delta: float = Field(0.10, description="neutral margin delta between s_g and s_conf, Eq. 6")
+    alpha_sem: float = Field(0.7, description="weight alpha_sem of the semantic term, Eq. 6")
+    alpha_miss: float = Field(0.3, description="weight alpha_miss of the miss term, Eq. 7")
+    s_miss: float = Field(0.2083, description="empirical per-frame miss rate s_miss, Eq. 7")
+    tau_stop: float = Field(1.0, description="belief above which a cluster is committed to")
+    stop_window: int = Field(5, description="length of the stability window, in frames")
+    stop_hits: int = Field(2, description="frames of the window in which the belief must exceed tau_stop to STOP")
+    stop_distance: float = Field(0.5, description="STOP only within this distance (m, top-down) of the committed cluster's nearest point")
+    use_confuser: bool = Field(True, description="use the confuser branch of Eq. 6 (Table V)")
+    use_miss: bool = Field(True, description="use the miss term of Eq. 7 (Table V)")
+    fusion: Literal["logodds", "average", "none"] = Field(
+        "logodds",
+        description="logodds: the paper's belief; average: ApexNav's score averaging; none: go to the nearest target cloud at the first detection",
+    )
+    average_threshold: float = Field(
+        0.5, description="fusion=average: commit when a cluster's mean goal score exceeds this (ApexNav-style)"
+    )
+    voxel_size: float = Field(0.05, description="voxel size in metres for downsampling instance point clouds")
+    max_points_per_cluster: int = Field(2000, description="cap on stored points per cluster (random subsample beyond)")
+    outlier_std: float = Field(2.0, description="drop instance points farther than this many std from the median distance")
+
+
+class ExploreConfig(_Section):
+    """Active evidence acquisition (Sec. III-C, Eq. 8-9)."""
+
+    lambda_info: float = Field(1.0, description="weight of information gain G in U(f), Eq. 8")
+    lambda_dist: float = Field(1.0, description="weight of path cost C in U(f), Eq. 8")
+    use_semantic: bool = Field(True, description="include the value-map term S(f) in U(f) (False = geometric exploration)")
+    ray_step_deg: float = Field(5.0, description="angular step of the information-gain rays, degrees")
+    ray_range: float = Field(5.0, description="range of the information-gain rays, metres")
+    ray_fov_deg: float = Field(79.0, description="horizontal field of view the rays cover, degrees")
+    viewpoint_stride: float = Field(0.75, description="spacing of viewpoints along the BFS path, metres")
+    semantic_radius: float = Field(0.5, description="S(f) = best value-map value within this radius of the frontier, metres")
+    min_frontier_cells: int = Field(5, description="frontier segments with fewer cells are dropped")
+    switch_margin: float = Field(0.1, description="keep the current frontier unless another's utility beats it by this margin")
+    selection: Literal["utility", "nearest"] = Field(
+        "utility", description="utility: argmax U(f); nearest: the closest frontier by path length (CoW-style)"
+    )
+
+
+class MapConfig(_Section):
+    """The shared top-down grid of the occupancy, explored and value maps."""
+
+    size_cells: int = Field(1000, description="the grid is size_cells x size_cells")
+    cell_size: float = Field(0.05, description="cell edge in metres")
+    obstacle_min_height: float = Field(0.15, description="depth points above this height (m, over the floor) are obstacles")
+    obstacle_max_height: float = Field(1.5, description="depth points below this height (m) are obstacles; above is ignored")
+    agent_radius: float = Field(0.18, description="the navigable map is the free map eroded by this radius, metres")
+    depth_stride: int = Field(2, description="use every n-th depth pixel in each direction when mapping")
+    value_min_confidence: float = Field(0.35, description="VLFM: new confidences below this (and below the stored one) are dropped")
+
+
+class ControlConfig(_Section):
+    """Following the path to the chosen goal point with discrete actions."""
+
+    initial_spin: bool = Field(True, description="turn a full circle (12 x 30 deg) at the start to seed the maps, as VLFM does")
+    forward_m: float = Field(0.25, description="length of MOVE_FORWARD, metres")
+    turn_deg: float = Field(30.0, description="angle of TURN_LEFT/TURN_RIGHT, degrees")
+    lookahead: float = Field(0.5, description="aim at the path point this far ahead, metres")
+    stuck_steps: int = Field(8, description="no progress over this many steps counts as stuck")
+    stuck_progress: float = Field(0.1, description="progress under this many metres over stuck_steps counts as none")
+    max_steps: int = Field(500, description="step budget of an episode")
+
+
+class NavConfig(_Section):
+    """All of the method's parameters."""
+
+    gate: GateConfig = Field(default_factory=GateConfig, description="evidence-gated perception")
+    evidence: EvidenceConfig = Field(default_factory=EvidenceConfig, description="evidence consolidation and stopping")
+    explore: ExploreConfig = Field(default_factory=ExploreConfig, description="active evidence acquisition")
+    map: MapConfig = Field(default_factory=MapConfig, description="the top-down maps")
+    control: ControlConfig = Field(default_factory=ControlConfig, description="path following")

@@ -1,0 +1,1 @@
+"""Top-down maps, frame renderings and episode recordings."""
