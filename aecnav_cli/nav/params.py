@@ -74,6 +74,7 @@ class MapConfig(_Section):
 
     size_cells: int = Field(1000, description="the grid is size_cells x size_cells")
     cell_size: float = Field(0.05, description="cell edge in metres")
+    camera_height: float = Field(0.88, description="camera height over the floor, metres; the floor is at camera z minus this")
     obstacle_min_height: float = Field(0.15, description="depth points above this height (m, over the floor) are obstacles")
     obstacle_max_height: float = Field(1.5, description="depth points below this height (m) are obstacles; above is ignored")
     agent_radius: float = Field(0.18, description="the navigable map is the free map eroded by this radius, metres")
