@@ -1,0 +1,183 @@
+"""Conformance checks for backends, in the spirit of Gymnasium's ``check_env``.
+
+A plugin author runs ``aecnav check KIND NAME`` (or calls :func:`check_backend` in a test) to see
+that the backend registers cleanly and honours the contracts of :mod:`aecnav_cli.kinds`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from aecnav_cli.kinds import (
+    Action,
+    CameraIntrinsics,
+    Detection,
+    Detector,
+    Encoder,
+    EpisodeSpec,
+    Features,
+    Observation,
+    World,
+)
+
+
+@dataclass
+class CheckReport:
+    passed: list[str] = field(default_factory=list)
+    failed: list[str] = field(default_factory=list)
+
+    def run(self, what: str, fn: Callable[[], Any]) -> Any:
+        try:
+            result = fn()
+        except Exception as exc:  # a check reports, it does not crash
+            self.failed.append(f"{what}: {type(exc).__name__}: {exc}")
+            return None
+        self.passed.append(what)
+        return result
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed
+
+
+def _require(cond: bool, msg: str) -> None:
+    if not cond:
+        raise AssertionError(msg)
+
+
+def check_observation(obs: Any) -> None:
+    """Raise AssertionError naming the first way ``obs`` breaks the Observation contract."""
+    _require(isinstance(obs, Observation), f"expected an Observation, got {type(obs).__name__}")
+    cam = obs.camera
+    _require(isinstance(cam, CameraIntrinsics), "camera must be a CameraIntrinsics")
+    _require(obs.rgb.shape == (cam.height, cam.width, 3) and obs.rgb.dtype == np.uint8,
+             f"rgb must be ({cam.height}, {cam.width}, 3) uint8, got {obs.rgb.shape} {obs.rgb.dtype}")
+    _require(obs.depth_m.shape == (cam.height, cam.width) and obs.depth_m.dtype == np.float32,
+             f"depth_m must be ({cam.height}, {cam.width}) float32, got {obs.depth_m.shape} {obs.depth_m.dtype}")
+    valid = obs.depth_m[obs.depth_m > 0]
+    if valid.size:
+        _require(valid.min() >= cam.depth_min_m - 1e-4 and valid.max() <= cam.depth_max_m + 1e-4,
+                 f"valid depth must lie in [{cam.depth_min_m}, {cam.depth_max_m}] m (0 = invalid)")
+    T = np.asarray(obs.pose_world_from_cam)
+    _require(T.shape == (4, 4), "pose_world_from_cam must be (4, 4)")
+    R = T[:3, :3]
+    _require(np.allclose(R @ R.T, np.eye(3), atol=1e-5) and np.isclose(np.linalg.det(R), 1.0, atol=1e-5),
+             "pose rotation must be orthonormal with det +1")
+    _require(np.allclose(T[3], [0, 0, 0, 1]), "pose last row must be [0, 0, 0, 1]")
+    if obs.truth is not None:
+        _require(obs.truth.instance_ids.shape == (cam.height, cam.width), "truth.instance_ids must be (H, W)")
+
+
+def check_features(features: Any) -> None:
+    _require(isinstance(features, Features), f"encode() must return Features, got {type(features).__name__}")
+    _require(isinstance(features.scene_score, float) and math.isfinite(features.scene_score), "scene_score must be a finite float")
+    if features.patch_scores is not None:
+        _require(features.patch_scores.ndim == 2, "patch_scores must be a 2-D (h, w) grid")
+        _require(bool(np.all(np.isfinite(features.patch_scores))), "patch_scores must be finite")
+
+
+def check_detections(dets: Any, obs: Observation) -> None:
+    _require(isinstance(dets, list), "detect() must return a list")
+    for d in dets:
+        _require(isinstance(d, Detection), "each detection must be a Detection")
+        _require(d.mask.shape == obs.depth_m.shape and d.mask.dtype == bool, "mask must be (H, W) bool at the observation's size")
+        _require(0.0 <= d.goal_score <= 1.0 and 0.0 <= d.confuser_score <= 1.0, "scores must lie in [0, 1]")
+
+
+def synthetic_observation(width: int = 160, height: int = 120, seed: int = 0) -> Observation:
+    """A plausible frame for checking perception backends without a world."""
+    rng = np.random.default_rng(seed)
+    cam = CameraIntrinsics.from_hfov(width, height, 79.0)
+    rgb = rng.integers(0, 255, size=(height, width, 3), dtype=np.uint8)
+    depth = np.full((height, width), 2.0, dtype=np.float32)
+    pose = np.eye(4)
+    pose[:3, :3] = np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], dtype=float)  # OpenCV camera looking along world +x
+    pose[2, 3] = 0.88
+    return Observation(rgb=rgb, depth_m=depth, camera=cam, pose_world_from_cam=pose)
+
+
+def check_world(world: World, report: CheckReport, max_steps: int = 5) -> None:
+    episodes = report.run("episodes() returns a non-empty list of EpisodeSpec",
+                          lambda: _checked_episodes(world))
+    if not episodes:
+        return
+    again = report.run("episodes() is deterministic", lambda: _require(
+        [e.episode_id for e in world.episodes()] == [e.episode_id for e in episodes], "two calls gave different episode ids"))
+    del again
+    obs = report.run("reset() returns a valid Observation", lambda: _checked(world.reset(episodes[0], seed=0)))
+    if obs is None:
+        return
+    for action in (Action.TURN_LEFT, Action.MOVE_FORWARD, Action.TURN_RIGHT)[:max_steps]:
+        report.run(f"act({action.name}) returns a valid Observation", lambda a=action: _checked(world.act(a)))
+    report.run("act(STOP) ends the episode", lambda: world.act(Action.STOP))
+    if world.is_simulator:
+        report.run("metrics() has success, spl, soft_spl, distance_to_goal, path_length", lambda: _require(
+            {"success", "spl", "soft_spl", "distance_to_goal", "path_length"} <= set(world.metrics()),
+            f"missing keys, got {sorted(world.metrics())}"))
+
+
+def _checked_episodes(world: World) -> list[EpisodeSpec]:
+    eps = world.episodes()
+    _require(isinstance(eps, list) and eps and all(isinstance(e, EpisodeSpec) for e in eps), "no episodes")
+    return eps
+
+
+def _checked(obs: Any) -> Observation:
+    check_observation(obs)
+    return obs
+
+
+def check_encoder(encoder: Encoder, report: CheckReport) -> None:
+    obs = synthetic_observation()
+    report.run("reset(goal, confusers, seed)", lambda: encoder.reset("chair", ["bench", "stool"], 0))
+    report.run("encode() returns valid Features", lambda: check_features(encoder.encode(obs)))
+
+
+def check_detector(detector: Detector, report: CheckReport) -> None:
+    obs = synthetic_observation()
+    report.run("reset(goal, confusers, seed)", lambda: detector.reset("chair", ["bench", "stool"], 0))
+    report.run("detect() returns valid Detections", lambda: check_detections(
+        detector.detect(obs, Features(scene_score=0.0)), obs))
+
+
+def check_backend(kind: str, name: str, settings: dict[str, Any] | None = None, registry=None) -> CheckReport:
+    """Check registration and the runtime contract of one backend; returns what passed and failed."""
+    from aecnav_cli.config import _validate
+    from aecnav_cli.plugins import get_registry
+
+    report = CheckReport()
+    registry = registry or get_registry()
+    spec = report.run(f"{kind} '{name}' is registered", lambda: registry.get(kind, name))
+    if spec is None:
+        return report
+    model = report.run("settings validate", lambda: _validate(spec.settings, _nest(settings or {}), kind))
+    factory = report.run(f"factory '{spec.factory}' resolves", spec.resolve)
+    if model is None or factory is None:
+        return report
+    backend = report.run("factory(settings) builds the backend", lambda: factory(model))
+    if backend is None:
+        return report
+    expected = {"encoder": Encoder, "detector": Detector, "sim": World, "robot": World}[kind]
+    if not isinstance(backend, expected):
+        report.failed.append(f"backend is a {type(backend).__name__}, not a {expected.__name__}")
+        return report
+    try:
+        {"encoder": check_encoder, "detector": check_detector}.get(kind, check_world)(backend, report)
+    finally:
+        backend.close()
+    return report
+
+
+def _nest(flat: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        node = out
+        parts = key.split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = value
+    return out

@@ -1,0 +1,12 @@
+# The embedded default: a procedural house world rendered on the CPU, ground-truth ("oracle")
+# perception with a realistic noise model, and the paper's parameters. Runs on a fresh laptop.
+sim:
+  type: procedural
+encoder:
+  type: oracle
+detector:
+  type: oracle
+nav: {}        # every field defaults to the paper's value (docs/METHOD.md); see `aecnav config show`
+run:
+  episodes: 100
+  seed: 0
