@@ -2,7 +2,7 @@
 
 import pytest
 
-from foundation_fakes import fake_registry
+from .foundation_fakes import fake_registry
 
 
 @pytest.fixture

@@ -11,7 +11,7 @@ from aecnav_cli.errors import PluginError
 from aecnav_cli.hookspecs import hookimpl
 from aecnav_cli.plugins import Registry
 
-from foundation_fakes import FakeEncoderSettings, make_plugin
+from .foundation_fakes import FakeEncoderSettings, make_plugin
 
 
 def test_duplicate_backend_names_both_distributions(registry):
