@@ -1,0 +1,69 @@
+"""Tiny random-initialised models, built in memory (no downloads), for the perception tests.
+
+Each builder uses the real transformers architecture at a toy width; only the sizes are ours.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aecnav_cli.kinds import CameraIntrinsics, Observation
+
+WORDS = (
+    "[PAD] [UNK] [BOS] [EOS] this is a photo of seems like there ahead chair sofa bench stool bed table "
+    "tv monitor plant toilet sink a an the coffee machine printer trash can"
+).split()
+
+
+def word_tokenizer(pad_side: str = "right"):
+    """A PreTrainedTokenizerFast over a fixed word list, built in memory (id = position in WORDS)."""
+    from tokenizers import Tokenizer, models, pre_tokenizers
+    from transformers import PreTrainedTokenizerFast
+
+    tok = Tokenizer(models.WordLevel({w: i for i, w in enumerate(WORDS)}, unk_token="[UNK]"))
+    tok.pre_tokenizer = pre_tokenizers.Whitespace()
+    fast = PreTrainedTokenizerFast(
+        tokenizer_object=tok, pad_token="[PAD]", unk_token="[UNK]", bos_token="[BOS]", eos_token="[EOS]"
+    )
+    fast.padding_side = pad_side
+    return fast
+
+
+def observation(h: int = 48, w: int = 64, seed: int = 0) -> Observation:
+    """A random RGB-D frame at (h, w); the image has a bright square so masks have structure."""
+    rng = np.random.default_rng(seed)
+    rgb = rng.integers(0, 255, size=(h, w, 3), dtype=np.uint8)
+    rgb[h // 4 : h // 2, w // 4 : w // 2] = 250
+    depth = np.full((h, w), 2.0, np.float32)
+    return Observation(rgb=rgb, depth_m=depth, camera=CameraIntrinsics.from_hfov(w, h, 79.0), pose_world_from_cam=np.eye(4))
+
+
+def tiny_sam3(seed: int = 0, image_size: int = 56):
+    """transformers Sam3Model at width 32, one layer per stage, 5 queries (random weights)."""
+    torch = pytest.importorskip("torch")
+    transformers = pytest.importorskip("transformers")
+    if not hasattr(transformers, "Sam3Model"):
+        pytest.skip(f"transformers {transformers.__version__} has no Sam3Model (needs >= 5.0)")
+    from transformers import Sam3Config, Sam3Model, Sam3ViTConfig
+
+    cfg = Sam3Config(
+        vision_config=dict(
+            backbone_config=Sam3ViTConfig(
+                hidden_size=32, intermediate_size=64, num_hidden_layers=2, num_attention_heads=4,
+                image_size=image_size, patch_size=14, window_size=2, global_attn_indexes=[1],
+            ),
+            fpn_hidden_size=32,
+            scale_factors=[4.0, 2.0, 1.0, 0.5],
+        ),
+        text_config=dict(
+            vocab_size=len(WORDS), hidden_size=32, intermediate_size=64, projection_dim=32, num_hidden_layers=1,
+            num_attention_heads=4, max_position_embeddings=32, bos_token_id=2, eos_token_id=3, pad_token_id=0,
+        ),
+        geometry_encoder_config=dict(hidden_size=32, num_layers=1, num_attention_heads=4, intermediate_size=64),
+        detr_encoder_config=dict(hidden_size=32, num_layers=1, num_attention_heads=4, intermediate_size=64),
+        detr_decoder_config=dict(hidden_size=32, num_layers=1, num_queries=5, num_attention_heads=4, intermediate_size=64),
+        mask_decoder_config=dict(hidden_size=32, num_upsampling_stages=3, num_attention_heads=4),
+    )
+    torch.manual_seed(seed)
+    return Sam3Model(cfg).eval()
