@@ -144,10 +144,9 @@ class ConfuserTable:
             key = self._key(target)
             if key is not None and not overwrite:
                 continue
-            if key is not None and key != normalise_name(target):
-                del self._entries[key]  # the same category spelled differently (plural): replace it
-            self._put(target, entry)
-            changed.append(normalise_name(target))
+            key = key or normalise_name(target)  # a plural of a known target replaces it under its spelling
+            self._put(key, entry)
+            changed.append(key)
         return changed
 
     def to_json(self) -> dict:

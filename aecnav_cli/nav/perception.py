@@ -1,0 +1,94 @@
+"""Evidence-gated perception (paper Sec. III-A): one encoder pass per frame, the instance decoder
+only when the patch score says the target may be in view.
+
+The contract with the backends (``aecnav_cli.kinds``): an :class:`~aecnav_cli.kinds.Encoder` returns
+:class:`~aecnav_cli.kinds.Features` with ``scene_score`` (for the value map) and optionally
+``patch_scores`` (for the gate); a :class:`~aecnav_cli.kinds.Detector` returns
+:class:`~aecnav_cli.kinds.Detection` objects with a full-resolution mask, ``goal_score`` s_g and
+``confuser_score`` s_conf. :func:`check_detections` enforces the shapes and ranges, so a broken
+backend fails with a message that names it instead of corrupting the beliefs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from aecnav_cli.kinds import Detection, Detector, Encoder, Features, Observation
+from aecnav_cli.nav.params import GateConfig
+
+
+class Gate:
+    """Open the detector when sigma_patch > tau_gate (Sec. III-A); count the frames it stays shut.
+
+    An encoder without a patch grid (``features.patch_score is None``, the BLIP-2 baseline) leaves the
+    gate open, and so does ``enabled=False`` (the "no gate" row of Table III).
+    """
+
+    def __init__(self, cfg: GateConfig):
+        self.cfg = cfg
+        self.calls = 0
+        """Frames the gate was asked about."""
+        self.skips = 0
+        """Frames on which the detector was skipped."""
+
+    def reset(self) -> None:
+        """Zero the counters (the agent does this per episode)."""
+        self.calls = 0
+        self.skips = 0
+
+    def is_open(self, features: Features) -> bool:
+        """True when the detector should run on this frame; counts the call and any skip."""
+        self.calls += 1
+        score = features.patch_score
+        if not self.cfg.enabled or score is None:
+            return True
+        if score > self.cfg.tau_gate:
+            return True
+        self.skips += 1
+        return False
+
+    @property
+    def skip_rate(self) -> float:
+        """Share of frames whose detector call was skipped (the paper: 62.5 % at tau_gate = 0.08)."""
+        return self.skips / self.calls if self.calls else 0.0
+
+
+def check_detections(detections: list[Detection], obs: Observation, backend: str = "detector") -> list[Detection]:
+    """Validate a detector's output against the contract; returns it unchanged.
+
+    Raises ValueError naming ``backend`` when a mask is not (H, W) bool at the observation's
+    resolution, or a score is not a finite number in [0, 1].
+    """
+    hw = obs.depth_m.shape
+    for i, d in enumerate(detections):
+        if not isinstance(d, Detection):
+            raise ValueError(f"{backend}: detection {i} is a {type(d).__name__}, expected aecnav_cli.kinds.Detection")
+        mask = np.asarray(d.mask)
+        if mask.shape != hw or mask.dtype != bool:
+            raise ValueError(
+                f"{backend}: detection {i} mask is {mask.dtype}{mask.shape}, expected bool{hw} (the observation's resolution)"
+            )
+        for name in ("goal_score", "confuser_score"):
+            s = getattr(d, name)
+            if not (isinstance(s, (int, float, np.floating)) and 0.0 <= float(s) <= 1.0):
+                raise ValueError(f"{backend}: detection {i} {name}={s!r} is not a number in [0, 1]")
+    return detections
+
+
+@dataclass
+class Perception:
+    """What the perception stage hands on for one frame."""
+
+    features: Features
+    detections: list[Detection] = field(default_factory=list)
+    gate_open: bool = True
+
+
+def perceive(obs: Observation, encoder: Encoder, detector: Detector, gate: Gate) -> Perception:
+    """Encode once, ask the gate, decode instances only when it is open (Sec. III-A)."""
+    features = encoder.encode(obs)
+    gate_open = gate.is_open(features)
+    detections = check_detections(detector.detect(obs, features), obs, type(detector).__name__) if gate_open else []
+    return Perception(features, detections, gate_open)

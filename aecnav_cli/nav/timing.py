@@ -1,0 +1,42 @@
+"""A small per-stage wall-clock timer for the agent step (the paper's Table VII breakdown)."""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from contextlib import contextmanager
+from typing import Iterator
+
+
+class StageTimer:
+    """Per-step milliseconds per stage: ``with timer.stage("perception"): ...``.
+
+    A stage entered several times in one step is summed; ``end_step()`` appends one number per stage
+    seen in this step to ``ms[stage]``.
+    """
+
+    def __init__(self) -> None:
+        self.ms: dict[str, list[float]] = defaultdict(list)
+        """Stage -> one entry (ms) per step in which the stage ran."""
+        self._current: dict[str, float] = {}
+
+    def reset(self) -> None:
+        """Forget every timing (a new episode)."""
+        self.ms = defaultdict(list)
+        self._current = {}
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        """Time the body and add it to this step's total for ``name``."""
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self._current[name] = self._current.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
+
+    def end_step(self) -> dict[str, float]:
+        """Close the step: record its stage totals and return them."""
+        step, self._current = self._current, {}
+        for name, ms in step.items():
+            self.ms[name].append(ms)
+        return step
