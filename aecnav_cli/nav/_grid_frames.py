@@ -1,0 +1,184 @@
+"""Frames files (recorded depth + pose sequences) and a synthetic box-house camera walk.
+
+A frames file is an ``.npz`` with:
+    depth        (N, H, W) float32, planar depth in metres, 0 = invalid
+    pose         (N, 4, 4) float, world-from-camera; camera OpenCV axes (x right, y down, z
+                 forward), world z up, the floor at camera z minus the camera height
+    fx, fy, cx, cy  scalars, pinhole intrinsics in pixels
+    rgb          optional (N, H, W, 3) uint8
+    scene_score  optional (N,) float, the encoder's scene score per frame (0 when absent)
+    depth_min, depth_max  optional scalars, the sensor range in metres (0.5 and 5.0 when absent)
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from aecnav_cli.kinds import CameraIntrinsics
+
+
+def load_frames(path: str | os.PathLike) -> dict:
+    """Read and validate a frames file; a bad file raises ValueError with a one-line reason.
+
+    Returns a dict with ``depth`` (N, H, W) float32, ``pose`` (N, 4, 4) float64, ``camera``
+    (CameraIntrinsics), ``scene_score`` (N,) float64, and ``rgb`` (N, H, W, 3) uint8 or None.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"frames file {path} does not exist")
+    try:
+        z = np.load(path, allow_pickle=False)
+    except Exception as e:  # noqa: BLE001 - any unreadable file is the same user error
+        raise ValueError(f"frames file {path} is not a readable .npz ({type(e).__name__}: {e})") from None
+    missing = [k for k in ("depth", "pose", "fx", "fy", "cx", "cy") if k not in z.files]
+    if missing:
+        raise ValueError(f"frames file {path} lacks {', '.join(missing)} (see the format in aecnav_cli/nav/_grid_frames.py)")
+    depth = np.asarray(z["depth"], dtype=np.float32)
+    pose = np.asarray(z["pose"], dtype=np.float64)
+    if depth.ndim != 3 or depth.shape[0] == 0:
+        raise ValueError(f"frames file {path}: depth must be (N, H, W) with N >= 1, got {depth.shape}")
+    n, h, w = depth.shape
+    if pose.shape != (n, 4, 4):
+        raise ValueError(f"frames file {path}: pose must be ({n}, 4, 4) to match depth, got {pose.shape}")
+    intr = {}
+    for k in ("fx", "fy", "cx", "cy"):
+        v = np.asarray(z[k])
+        if v.size != 1 or not np.isfinite(v).all():
+            raise ValueError(f"frames file {path}: {k} must be one finite number, got shape {v.shape}")
+        intr[k] = float(v.reshape(-1)[0])
+    if intr["fx"] <= 0 or intr["fy"] <= 0:
+        raise ValueError(f"frames file {path}: fx and fy must be positive")
+    rgb = None
+    if "rgb" in z.files:
+        rgb = np.asarray(z["rgb"])
+        if rgb.shape != (n, h, w, 3) or rgb.dtype != np.uint8:
+            raise ValueError(f"frames file {path}: rgb must be ({n}, {h}, {w}, 3) uint8, got {rgb.shape} {rgb.dtype}")
+    score = np.zeros(n)
+    if "scene_score" in z.files:
+        score = np.asarray(z["scene_score"], dtype=np.float64).reshape(-1)
+        if score.shape != (n,):
+            raise ValueError(f"frames file {path}: scene_score must be ({n},), got {score.shape}")
+    dmin = float(z["depth_min"]) if "depth_min" in z.files else 0.5
+    dmax = float(z["depth_max"]) if "depth_max" in z.files else 5.0
+    camera = CameraIntrinsics(w, h, intr["fx"], intr["fy"], intr["cx"], intr["cy"], dmin, dmax)
+    return {"depth": depth, "pose": pose, "camera": camera, "scene_score": score, "rgb": rgb}
+
+
+def save_frames(path: str | os.PathLike, depth, pose, camera: CameraIntrinsics, scene_score=None, rgb=None) -> None:
+    """Write a frames file atomically (a temporary file, then os.replace)."""
+    path = Path(path)
+    arrays = dict(
+        depth=np.asarray(depth, np.float32), pose=np.asarray(pose, np.float64),
+        fx=camera.fx, fy=camera.fy, cx=camera.cx, cy=camera.cy,
+        depth_min=camera.depth_min_m, depth_max=camera.depth_max_m,
+    )
+    if scene_score is not None:
+        arrays["scene_score"] = np.asarray(scene_score, np.float64)
+    if rgb is not None:
+        arrays["rgb"] = np.asarray(rgb, np.uint8)
+    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=path.parent or ".")
+    os.close(fd)
+    try:
+        np.savez_compressed(tmp, **arrays)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+# --------------------------------------------------------------------------------------------
+# A synthetic box world
+# --------------------------------------------------------------------------------------------
+
+
+def pose_from_xy_yaw(x: float, y: float, yaw_rad: float, camera_height: float = 0.88) -> np.ndarray:
+    """(4, 4) world-from-camera of a level camera at (x, y, camera_height) looking along yaw_rad."""
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    T = np.eye(4)
+    # columns: camera x (right), y (down), z (forward) in world coordinates
+    T[:3, 0] = (s, -c, 0.0)
+    T[:3, 1] = (0.0, 0.0, -1.0)
+    T[:3, 2] = (c, s, 0.0)
+    T[:3, 3] = (x, y, camera_height)
+    return T
+
+
+def render_depth(boxes: np.ndarray, camera: CameraIntrinsics, pose: np.ndarray, ceiling_m: float = 2.6) -> np.ndarray:
+    """Planar depth of a world of axis-aligned boxes over a floor at z = 0 and a ceiling.
+
+    boxes: (B, 6) float (xmin, xmax, ymin, ymax, zmin, zmax) metres; pose: (4, 4) world-from-camera.
+    Returns (H, W) float32 metres, 0 outside [depth_min, depth_max].
+    """
+    v, u = np.mgrid[0 : camera.height, 0 : camera.width]
+    d_cam = np.stack([(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, np.ones(u.shape)], -1)
+    # with d_cam's z = 1 the ray parameter t is the planar depth
+    d = (d_cam.reshape(-1, 3) @ pose[:3, :3].T).astype(np.float64)
+    o = pose[:3, 3]
+    t_best = np.full(d.shape[0], np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for plane_z in (0.0, ceiling_m):
+            t = (plane_z - o[2]) / d[:, 2]
+            t_best = np.where((t > 0) & (t < t_best), t, t_best)
+        inv = 1.0 / d
+        for b in np.asarray(boxes, np.float64):
+            lo = (b[[0, 2, 4]] - o) * inv
+            hi = (b[[1, 3, 5]] - o) * inv
+            tmin = np.nanmax(np.minimum(lo, hi), axis=1)
+            tmax = np.nanmin(np.maximum(lo, hi), axis=1)
+            hit = (tmax >= tmin) & (tmin > 0) & (tmin < t_best)
+            t_best = np.where(hit, tmin, t_best)
+    depth = t_best.reshape(camera.height, camera.width).astype(np.float32)
+    depth[~np.isfinite(depth) | (depth < camera.depth_min_m) | (depth > camera.depth_max_m)] = 0.0
+    return depth
+
+
+def box_house() -> np.ndarray:
+    """(B, 6) boxes of a made-up 10 m x 8 m house: outer walls, two inner walls with doors, furniture."""
+    t, hgt = 0.1, 2.6
+    walls = [
+        (-5.0, 5.0, -4.0 - t, -4.0, 0, hgt), (-5.0, 5.0, 4.0, 4.0 + t, 0, hgt),  # south, north
+        (-5.0 - t, -5.0, -4.0, 4.0, 0, hgt), (5.0, 5.0 + t, -4.0, 4.0, 0, hgt),  # west, east
+        (0.0, t, -4.0, -0.5, 0, hgt), (0.0, t, 0.5, 4.0, 0, hgt),  # inner wall x = 0, door at |y| < 0.5
+        (1.0, 5.0, 1.0, 1.0 + t, 0, hgt),  # splits the east half, door at x in (0.1, 1.0)
+    ]
+    furniture = [(-3.5, -2.5, 2.0, 3.0, 0, 0.75), (2.5, 3.3, -3.0, -2.2, 0, 0.45), (-1.5, -1.1, -1.5, -1.1, 0, 1.0)]
+    return np.array(walls + furniture, dtype=np.float64)
+
+
+def synthetic_walk(n_frames: int, width: int = 640, height: int = 480, hfov_deg: float = 79.0, seed: int = 0) -> dict:
+    """A camera that spins 12 x 30 deg, then walks through `box_house` with 0.25 m / 30 deg steps.
+
+    Returns the dict of `load_frames` (the scene score rises as the camera faces the far room).
+    """
+    rng = np.random.default_rng(seed)
+    camera = CameraIntrinsics.from_hfov(width, height, hfov_deg)
+    boxes = box_house()
+    waypoints = [(-3.0, -2.5), (-1.0, 0.0), (0.5, 0.0), (0.5, 2.5), (3.5, 2.5), (0.6, 0.5), (3.5, -1.0), (-3.5, 0.5)]
+    x, y, yaw = -3.5, -3.0, 0.0
+    poses = []
+    for _ in range(12):
+        poses.append(pose_from_xy_yaw(x, y, yaw))
+        yaw += math.radians(30)
+    wi = 0
+    while len(poses) < n_frames:
+        gx, gy = waypoints[wi % len(waypoints)]
+        if math.hypot(gx - x, gy - y) < 0.3:
+            wi += 1
+            continue
+        err = math.atan2(gy - y, gx - x) - yaw
+        err = math.atan2(math.sin(err), math.cos(err))
+        if abs(err) > math.radians(15):
+            yaw += math.copysign(math.radians(30), err)
+        else:
+            x, y = x + 0.25 * math.cos(yaw), y + 0.25 * math.sin(yaw)
+        poses.append(pose_from_xy_yaw(x, y, yaw))
+    poses = np.array(poses[:n_frames])
+    depth = np.stack([render_depth(boxes, camera, p) for p in poses])
+    fwd_x = poses[:, 0, 2]
+    score = 0.15 + 0.1 * np.clip(fwd_x, 0, 1) + 0.01 * rng.standard_normal(len(poses))
+    return {"depth": depth, "pose": poses, "camera": camera, "scene_score": score, "rgb": None}

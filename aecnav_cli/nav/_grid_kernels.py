@@ -1,0 +1,173 @@
+"""Compiled grid loops of the maps, the explorer and the controller (numba, cached on disk).
+
+These are the loops that have no vectorised form: ray marching through the grid and shortest paths.
+Every kernel works on cell indices of the array it is given (a crop or the whole map); the caller
+translates to global cells. Grids are indexed ``[row, col]``; a flat index is ``row * width + col``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+STRAIGHT_COST = 5
+"""Cost of a 4-neighbour step in `shortest_paths` (a cell edge is 5 units)."""
+DIAGONAL_COST = 7
+"""Cost of a diagonal step (7 / 5 = 1.4, close to sqrt 2; keeps Dial's buckets small)."""
+
+
+@nb.njit(cache=True, nogil=True)
+def cast_cone(obstacles, start_rc, angles_rad, ranges_cells, heading_rad, half_fov_rad, min_conf, visible, conf):
+    """March rays from ``start_rc`` and mark what the camera saw; rays stop after a known obstacle.
+
+    obstacles: (H, W) bool window; start_rc: (2,) float, the camera in window cells (row, col);
+    angles_rad: (R,) world ray angles (counter-clockwise from +x = +col); ranges_cells: (R,) float
+    ray lengths in cells; visible: (H, W) bool out, set where a ray passed (the obstacle that stops a
+    ray counts as seen); conf: (H, W) float32 out, the VLFM confidence of the ray's angle off the
+    optical axis, cos^2(theta / half_fov * pi / 2) remapped to [min_conf, 1], max over rays.
+    """
+    h, w = obstacles.shape
+    r0 = start_rc[0]
+    c0 = start_rc[1]
+    for k in range(angles_rad.shape[0]):
+        a = angles_rad[k]
+        dr = math.sin(a)
+        dc = math.cos(a)
+        off = a - heading_rad
+        off = math.atan2(math.sin(off), math.cos(off))
+        x = min(abs(off) / half_fov_rad, 1.0) * (math.pi / 2.0)
+        cval = min_conf + (1.0 - min_conf) * math.cos(x) ** 2
+        n = int(ranges_cells[k] * 2.0) + 1  # half-cell steps
+        last_r = -1
+        last_c = -1
+        for s in range(n):
+            t = 0.5 * s
+            r = int(math.floor(r0 + t * dr))
+            c = int(math.floor(c0 + t * dc))
+            if r < 0 or r >= h or c < 0 or c >= w:
+                break
+            if r == last_r and c == last_c:
+                continue
+            last_r = r
+            last_c = c
+            visible[r, c] = True
+            if cval > conf[r, c]:
+                conf[r, c] = cval
+            if obstacles[r, c]:
+                break
+
+
+@nb.njit(cache=True, nogil=True)
+def shortest_paths(passable, start_r, start_c):
+    """Dial's algorithm (a bucketed BFS) on an 8-connected grid from one start cell.
+
+    passable: (H, W) bool; diagonal steps need both side cells passable (no corner cutting).
+    Returns ``dist`` (H, W) int32 in units of cell / STRAIGHT_COST (-1 = unreached) and ``parent``
+    (H, W) int32 flat index of the previous cell (-1 at the start and where unreached).
+    """
+    h, w = passable.shape
+    dist = np.full((h, w), -1, np.int32)
+    parent = np.full((h, w), -1, np.int32)
+    if not passable[start_r, start_c]:
+        return dist, parent
+    nb_buckets = DIAGONAL_COST + 1
+    cap = h * w + 1
+    buckets = np.empty((nb_buckets, cap), np.int32)
+    counts = np.zeros(nb_buckets, np.int64)
+    heads = np.zeros(nb_buckets, np.int64)
+    dr8 = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
+    dc8 = np.array([0, 0, -1, 1, -1, 1, -1, 1])
+    dist[start_r, start_c] = 0
+    buckets[0, 0] = start_r * w + start_c
+    counts[0] = 1
+    pending = 1
+    d = 0
+    while pending > 0:
+        b = d % nb_buckets
+        while heads[b] < counts[b]:
+            idx = buckets[b, heads[b]]
+            heads[b] += 1
+            pending -= 1
+            r = idx // w
+            c = idx - r * w
+            if dist[r, c] != d:
+                continue  # a stale entry: the cell was reached cheaper since
+            for k in range(8):
+                nr = r + dr8[k]
+                nc = c + dc8[k]
+                if nr < 0 or nr >= h or nc < 0 or nc >= w or not passable[nr, nc]:
+                    continue
+                if k >= 4:
+                    if not passable[r, nc] or not passable[nr, c]:
+                        continue
+                    nd = d + DIAGONAL_COST
+                else:
+                    nd = d + STRAIGHT_COST
+                if dist[nr, nc] == -1 or nd < dist[nr, nc]:
+                    dist[nr, nc] = nd
+                    parent[nr, nc] = idx
+                    nbk = nd % nb_buckets
+                    buckets[nbk, counts[nbk]] = nr * w + nc
+                    counts[nbk] += 1
+                    pending += 1
+        heads[b] = 0
+        counts[b] = 0
+        d += 1
+    return dist, parent
+
+
+@nb.njit(cache=True, nogil=True)
+def walk_back(parent, target_r, target_c):
+    """The path from the start of `shortest_paths` to a target: (P, 2) int32 (row, col), start first."""
+    h, w = parent.shape
+    n = 0
+    idx = target_r * w + target_c
+    while idx >= 0 and n <= h * w:
+        n += 1
+        idx = parent[idx // w, idx - (idx // w) * w]
+    out = np.empty((n, 2), np.int32)
+    idx = target_r * w + target_c
+    for i in range(n - 1, -1, -1):
+        r = idx // w
+        c = idx - r * w
+        out[i, 0] = r
+        out[i, 1] = c
+        idx = parent[r, c]
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def count_new_cells(explored, obstacles, viewpoints, half_fov_rad, step_rad, range_cells, stamp, stamp_id):
+    """G(f): distinct currently-unknown cells seen by fan rays from every viewpoint (paper Eq. 9).
+
+    explored, obstacles: (H, W) bool; viewpoints: (V, 3) float (row, col, heading_rad) in these
+    cells; rays every ``step_rad`` over [-half_fov, +half_fov] out to ``range_cells`` pass free and
+    unknown cells and stop at a known obstacle. stamp: (H, W) int32 scratch; a cell counts once per
+    ``stamp_id`` (the caller uses a fresh id per frontier, so no clearing is needed).
+    """
+    h, w = explored.shape
+    n_rays = int(math.floor(2.0 * half_fov_rad / step_rad + 1e-6)) + 1
+    start = -0.5 * (n_rays - 1) * step_rad
+    n_steps = int(range_cells * 2.0) + 1
+    count = 0
+    for v in range(viewpoints.shape[0]):
+        r0 = viewpoints[v, 0] + 0.5
+        c0 = viewpoints[v, 1] + 0.5
+        for k in range(n_rays):
+            a = viewpoints[v, 2] + start + k * step_rad
+            dr = math.sin(a)
+            dc = math.cos(a)
+            for s in range(1, n_steps):
+                t = 0.5 * s
+                r = int(math.floor(r0 + t * dr))
+                c = int(math.floor(c0 + t * dc))
+                if r < 0 or r >= h or c < 0 or c >= w:
+                    break
+                if obstacles[r, c]:
+                    break
+                if not explored[r, c] and stamp[r, c] != stamp_id:
+                    stamp[r, c] = stamp_id
+                    count += 1
+    return count

@@ -1,0 +1,179 @@
+"""Getting there: the initial spin and path following with Habitat's discrete actions (METHOD.md Sec. 5).
+
+Each call plans a shortest path on the navigable grid (minus a controller-owned overlay of cells
+found blocked by collisions) to the goal, or to the reachable cell nearest it when the goal itself is
+not navigable (an object), and turns toward a look-ahead point on the path or moves forward. It never
+returns STOP: stopping is the agent's decision.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from aecnav_cli.kinds import Action
+from aecnav_cli.nav import _grid_kernels as K
+from aecnav_cli.nav.explore import START_SEARCH_M, nearest_true, path_length_cells
+from aecnav_cli.nav.maps import TopDownMaps, disk_kernel
+from aecnav_cli.nav.params import ControlConfig, MapConfig
+
+GOAL_REACH_M = 1.0
+"""The goal counts as reachable when a reachable cell lies this close to it; else ``blocked``."""
+ARRIVED_M = 0.2
+"""Closer than this to the planned end cell the agent has arrived and only turns to face the goal."""
+BUMP_M = 0.02
+"""A MOVE_FORWARD that moved the agent less than this hit something: the cells ahead are blocked."""
+RECOVERY = (Action.TURN_RIGHT, Action.TURN_RIGHT, Action.TURN_RIGHT, Action.MOVE_FORWARD)
+"""What the controller does once it is stuck (after re-planning around the blocked cells)."""
+
+
+def wrap(a: float) -> float:
+    """An angle wrapped to (-pi, pi]."""
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+class Controller:
+    """Discrete-action path follower with the initial 360 deg turn and stuck recovery.
+
+    Attributes:
+        path_cells: (P, 2) int global (row, col) of the current plan, agent first, or None.
+        blocked: True when the last goal was unreachable (the agent should pick another goal).
+        overlay: (N, N) bool, cells found blocked by collisions; planning avoids them.
+    """
+
+    def __init__(self, cfg: ControlConfig | None = None, map_cfg: MapConfig | None = None):
+        self.cfg = cfg or ControlConfig()
+        self.map_cfg = map_cfg or MapConfig()
+        n = self.map_cfg.size_cells
+        self.overlay = np.zeros((n, n), bool)
+        self._bump_disk = disk_kernel(self.map_cfg.agent_radius / self.map_cfg.cell_size).astype(bool)
+        self.reset()
+
+    @property
+    def spin_steps(self) -> int:
+        """Turns of the initial full circle (12 at 30 deg)."""
+        return int(round(360.0 / self.cfg.turn_deg)) if self.cfg.initial_spin else 0
+
+    def reset(self) -> None:
+        """A new episode: the spin starts over, the overlay and the history are cleared."""
+        self.overlay.fill(False)
+        self.path_cells: np.ndarray | None = None
+        self.blocked = False
+        self.stuck_count = 0
+        self._spun = 0
+        self._history: deque = deque(maxlen=self.cfg.stuck_steps)
+        self._last: tuple[np.ndarray, float, Action] | None = None
+        self._recovery: list[Action] = []
+
+    def spinning(self) -> bool:
+        """True while the initial 360 deg turn is in progress."""
+        return self._spun < self.spin_steps
+
+    # ---------------------------------------------------------------------------------------
+    def toward(self, goal_xy: np.ndarray | None, maps: TopDownMaps, agent_xy, agent_yaw_rad: float) -> Action:
+        """The next action toward ``goal_xy`` ((2,) world metres; None = no goal: look around).
+
+        agent_xy: (2,) world metres; agent_yaw_rad: heading, counter-clockwise from world x.
+        Sets ``path_cells`` and ``blocked``. Never returns STOP.
+        """
+        agent_xy = np.asarray(agent_xy, dtype=np.float64)
+        if self.spinning():
+            self._spun += 1
+            self._remember(agent_xy, agent_yaw_rad, Action.TURN_LEFT)
+            return Action.TURN_LEFT
+        self._check_bump(agent_xy, agent_yaw_rad, maps)
+        if goal_xy is None:
+            self.path_cells, self.blocked = None, True
+            return self._remember(agent_xy, agent_yaw_rad, Action.TURN_LEFT)
+        if self._stuck():
+            self.stuck_count += 1
+            self._history.clear()
+            self._recovery = list(RECOVERY)
+        plan = self._plan(np.asarray(goal_xy, dtype=np.float64), maps, agent_xy)
+        if self._recovery:
+            return self._remember(agent_xy, agent_yaw_rad, self._recovery.pop(0))
+        if plan is None:
+            return self._remember(agent_xy, agent_yaw_rad, Action.TURN_LEFT)
+        path_xy = maps.cell_to_world(plan)
+        end_xy = path_xy[-1]
+        if np.hypot(*(end_xy - agent_xy)) < ARRIVED_M:
+            # arrived: face the goal itself (an object beyond the last free cell), else look around
+            to_goal = np.asarray(goal_xy, dtype=np.float64) - agent_xy
+            if np.hypot(*to_goal) < ARRIVED_M:
+                return self._remember(agent_xy, agent_yaw_rad, Action.TURN_LEFT)
+            return self._remember(agent_xy, agent_yaw_rad, self._turn_to(math.atan2(to_goal[1], to_goal[0]), agent_yaw_rad, Action.TURN_LEFT))
+        # aim at the path point `lookahead` metres along the path from the cell nearest the agent
+        s = path_length_cells(plan) * self.map_cfg.cell_size
+        i0 = int(np.argmin(np.hypot(*(path_xy - agent_xy).T)))
+        j = int(np.searchsorted(s, s[i0] + self.cfg.lookahead))
+        aim = path_xy[min(j, len(path_xy) - 1)]
+        d = aim - agent_xy
+        return self._remember(agent_xy, agent_yaw_rad, self._turn_to(math.atan2(d[1], d[0]), agent_yaw_rad, Action.MOVE_FORWARD))
+
+    # ---------------------------------------------------------------------------------------
+    def _turn_to(self, bearing: float, yaw: float, otherwise: Action) -> Action:
+        """Turn toward ``bearing`` if the heading error exceeds half a turn, else ``otherwise``."""
+        err = wrap(bearing - yaw)
+        if abs(err) > math.radians(self.cfg.turn_deg) / 2.0:
+            return Action.TURN_LEFT if err > 0 else Action.TURN_RIGHT
+        return otherwise
+
+    def _plan(self, goal_xy: np.ndarray, maps: TopDownMaps, agent_xy: np.ndarray) -> np.ndarray | None:
+        """Shortest path (global cells) to the reachable cell nearest the goal; sets ``blocked``."""
+        cs, n = self.map_cfg.cell_size, self.map_cfg.size_cells
+        b = maps.bounds
+        r0, r1, c0, c1 = max(b[0] - 1, 0), min(b[1] + 1, n), max(b[2] - 1, 0), min(b[3] + 1, n)
+        self.path_cells, self.blocked = None, True
+        if maps.frames == 0 or r0 >= r1 or c0 >= c1:
+            return None
+        nav = maps.navigable[r0:r1, c0:c1] & ~self.overlay[r0:r1, c0:c1]
+        start = nearest_true(nav, maps.world_to_cell(agent_xy) - (r0, c0), int(round(START_SEARCH_M / cs)))
+        if start is None:
+            return None
+        dist, parent = K.shortest_paths(nav, int(start[0]), int(start[1]))
+        goal_rc = maps.world_to_cell(goal_xy) - (r0, c0)
+        k = int(math.ceil(GOAL_REACH_M / cs))
+        end = nearest_true(dist >= 0, goal_rc, k)
+        if end is None or np.hypot(*(end - goal_rc)) * cs > GOAL_REACH_M:
+            return None
+        self.blocked = False
+        self.path_cells = K.walk_back(parent, int(end[0]), int(end[1])).astype(np.int64) + (r0, c0)
+        return self.path_cells
+
+    def _remember(self, xy: np.ndarray, yaw: float, action: Action) -> Action:
+        self._history.append((xy.copy(), action))
+        self._last = (xy.copy(), yaw, action)
+        return action
+
+    def _check_bump(self, xy: np.ndarray, yaw: float, maps: TopDownMaps) -> None:
+        """After a MOVE_FORWARD that went nowhere, block the cells just ahead in the overlay."""
+        if self._last is None or self._last[2] != Action.MOVE_FORWARD:
+            return
+        prev_xy, prev_yaw, _ = self._last
+        if np.hypot(*(xy - prev_xy)) >= BUMP_M:
+            return
+        r = self.map_cfg.agent_radius + self.map_cfg.cell_size
+        ahead = prev_xy + r * np.array([math.cos(prev_yaw), math.sin(prev_yaw)])
+        self._paint(maps.world_to_cell(ahead))
+
+    def _paint(self, rc: np.ndarray) -> None:
+        """Mark an agent-radius disk around cell ``rc`` (global) in the overlay."""
+        n = self.map_cfg.size_cells
+        k = self._bump_disk.shape[0] // 2
+        r, c = int(rc[0]), int(rc[1])
+        r0, r1, c0, c1 = max(r - k, 0), min(r + k + 1, n), max(c - k, 0), min(c + k + 1, n)
+        if r0 < r1 and c0 < c1:
+            self.overlay[r0:r1, c0:c1] |= self._bump_disk[r0 - (r - k) : r1 - (r - k), c0 - (c - k) : c1 - (c - k)]
+
+    def _stuck(self) -> bool:
+        """No progress over stuck_steps actions of which at least half were MOVE_FORWARD."""
+        h = self._history
+        if len(h) < self.cfg.stuck_steps:
+            return False
+        forwards = sum(a == Action.MOVE_FORWARD for _, a in h)
+        if forwards * 2 < len(h):
+            return False
+        pts = np.array([p for p, _ in h])
+        return float(np.max(np.hypot(*(pts - pts[0]).T))) < self.cfg.stuck_progress

@@ -1,0 +1,288 @@
+"""Active evidence acquisition (paper Sec. III-C, Eq. 8-9): which frontier to explore next.
+
+For every frontier segment f (explored free cells next to unknown cells, 8-connected, at least
+``min_frontier_cells``): one shortest-path search from the agent on the navigable grid gives the
+path pi(f); viewpoints every ``viewpoint_stride`` along it look along the path tangent (the last one
+toward nearby unknown cells); fan rays from each viewpoint give G(f), the number of distinct unknown
+cells they would reveal; C(f) is the path length in metres and S(f) the best value-map value within
+``semantic_radius`` of the frontier. U(f) = S~ + lambda_info G~ - lambda_dist C~, tilde = min-max
+normalisation over the current frontier set. All work is done on the bounding box of known cells.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from aecnav_cli.nav import _grid_kernels as K
+from aecnav_cli.nav.maps import TopDownMaps, disk_kernel
+from aecnav_cli.nav.params import ExploreConfig, MapConfig
+
+MATCH_RADIUS_M = 1.0
+"""The previous frontier is the one with a cell within this distance of the previous target cell."""
+REACHED_RADIUS_M = 0.3
+"""An agent this close to the chosen target while the frontier persists blacklists that target."""
+BLACKLIST_RADIUS_M = 0.5
+"""Frontiers whose target cell lies this close to a blacklisted point are skipped."""
+START_SEARCH_M = 0.6
+"""When the agent's own cell is not navigable, plans start from the nearest navigable cell this close."""
+END_LOOK_RADIUS_M = 1.5
+"""The last viewpoint faces the mean direction of the unknown cells within this distance."""
+TANGENT_HALF_M = 0.25
+"""The path tangent at a viewpoint is taken over this distance either side."""
+
+
+@dataclass
+class Frontier:
+    """One scored frontier segment; cells in global (row, col)."""
+
+    cells: np.ndarray
+    """(K, 2) int, the segment's cells."""
+    target_cell: np.ndarray
+    """(2,) int, the navigable cell the agent drives to."""
+    path_cells: np.ndarray
+    """(P, 2) int, the shortest path from the agent to ``target_cell``, agent first."""
+    viewpoints: np.ndarray
+    """(V, 3) float (row, col, heading_rad), the viewpoints the information gain is computed from."""
+    semantic: float = 0.0
+    """S(f), best value-map value within semantic_radius."""
+    info_gain: float = 0.0
+    """G(f), distinct unknown cells visible from the viewpoints."""
+    cost_m: float = 0.0
+    """C(f), path length in metres."""
+    utility: float = 0.0
+    """U(f) (Eq. 8); for selection="nearest" it is -C~."""
+    terms: dict = field(default_factory=dict)
+    """The normalised terms S~, G~, C~."""
+
+
+def minmax(x: np.ndarray) -> np.ndarray:
+    """Min-max normalisation to [0, 1]; a constant vector normalises to 0."""
+    x = np.asarray(x, dtype=np.float64)
+    if x.size == 0:
+        return x
+    lo, hi = x.min(), x.max()
+    if hi - lo <= 1e-12 * max(1.0, abs(hi)):
+        return np.zeros_like(x)
+    return (x - lo) / (hi - lo)
+
+
+def nearest_true(mask: np.ndarray, rc: np.ndarray, radius_cells: int) -> np.ndarray | None:
+    """The True cell of ``mask`` nearest to ``rc`` within a square of half-side radius_cells, or None."""
+    h, w = mask.shape
+    r, c = int(rc[0]), int(rc[1])
+    if 0 <= r < h and 0 <= c < w and mask[r, c]:
+        return np.array([r, c])
+    r0, r1, c0, c1 = max(r - radius_cells, 0), min(r + radius_cells + 1, h), max(c - radius_cells, 0), min(c + radius_cells + 1, w)
+    if r0 >= r1 or c0 >= c1:
+        return None
+    rr, cc = np.nonzero(mask[r0:r1, c0:c1])
+    if rr.size == 0:
+        return None
+    d2 = (rr + r0 - r) ** 2 + (cc + c0 - c) ** 2
+    i = int(np.argmin(d2))
+    return np.array([rr[i] + r0, cc[i] + c0])
+
+
+def path_length_cells(path: np.ndarray) -> np.ndarray:
+    """(P, 2) cells -> (P,) cumulative arc length in cells (0 at the first cell)."""
+    if len(path) < 2:
+        return np.zeros(len(path))
+    step = np.hypot(*np.diff(path.astype(np.float64), axis=0).T)
+    return np.concatenate([[0.0], np.cumsum(step)])
+
+
+class Explorer:
+    """Scores the current frontiers and picks the one to explore (Eq. 8)."""
+
+    def __init__(self, cfg: ExploreConfig | None = None, map_cfg: MapConfig | None = None):
+        self.cfg = cfg or ExploreConfig()
+        self.map_cfg = map_cfg or MapConfig()
+        n = self.map_cfg.size_cells
+        self._stamp = np.zeros((n, n), np.int32)
+        self._semantic_disk = disk_kernel(self.cfg.semantic_radius / self.map_cfg.cell_size).astype(bool)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous target and the blacklist (a new episode)."""
+        self.frontiers: list[Frontier] = []
+        self.current: Frontier | None = None
+        self.blacklist: list[np.ndarray] = []
+        self._stamp_id = 0
+        self._stamp.fill(0)
+
+    def exclude(self, cell: np.ndarray) -> None:
+        """Never again choose a frontier whose target cell is within BLACKLIST_RADIUS_M of ``cell``
+        (global (row, col)); for example when the controller reports it unreachable."""
+        self.blacklist.append(np.asarray(cell, dtype=np.int64).copy())
+        if self.current is not None and np.hypot(*(self.current.target_cell - cell)) * self.map_cfg.cell_size < BLACKLIST_RADIUS_M:
+            self.current = None
+
+    # ---------------------------------------------------------------------------------------
+    def best_frontier(
+        self, maps: TopDownMaps, agent_xy: np.ndarray, agent_yaw_rad: float, blocked: np.ndarray | None = None
+    ) -> Frontier | None:
+        """Score all frontiers and return the chosen one, or None when no frontier is reachable.
+
+        maps: the current maps; agent_xy: (2,) world metres; agent_yaw_rad: heading (unused by the
+        score; kept for the interface); blocked: optional (N, N) bool of cells planning must avoid
+        (the controller's overlay). ``self.frontiers`` holds every scored frontier afterwards.
+        """
+        cfg, cs = self.cfg, self.map_cfg.cell_size
+        n = self.map_cfg.size_cells
+        self.frontiers = []
+        if maps.frames == 0:
+            return None
+        b = maps.bounds
+        r0, r1, c0, c1 = max(b[0] - 1, 0), min(b[1] + 1, n), max(b[2] - 1, 0), min(b[3] + 1, n)
+        expl = maps.explored[r0:r1, c0:c1]
+        obst = maps.obstacles[r0:r1, c0:c1]
+        nav = maps.navigable[r0:r1, c0:c1]
+        if blocked is not None:
+            nav = nav & ~blocked[r0:r1, c0:c1]
+        else:
+            nav = np.ascontiguousarray(nav)
+
+        # Frontier cells: explored, not an obstacle, 4-adjacent to an unknown cell.
+        unknown = (~expl).astype(np.uint8)
+        cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+        near_unknown = cv2.dilate(unknown, cross, borderType=cv2.BORDER_CONSTANT, borderValue=1).astype(bool)
+        front = expl & ~obst & near_unknown
+        n_lab, labels, stats, _ = cv2.connectedComponentsWithStats(front.astype(np.uint8), connectivity=8)
+        keep = np.nonzero(stats[1:, cv2.CC_STAT_AREA] >= cfg.min_frontier_cells)[0] + 1
+        if keep.size == 0:
+            self.current = None
+            return None
+
+        agent_rc = maps.world_to_cell(np.asarray(agent_xy, dtype=np.float64)) - (r0, c0)
+        start = nearest_true(nav, agent_rc, int(round(START_SEARCH_M / cs)))
+        if start is None:
+            self.current = None
+            return None
+        dist, parent = K.shortest_paths(nav, int(start[0]), int(start[1]))
+
+        # Group the frontier cells by segment once (argsort), instead of one mask pass per segment.
+        fr, fc = np.nonzero(np.isin(labels, keep))
+        lab = labels[fr, fc]
+        order = np.argsort(lab, kind="stable")
+        fr, fc, lab = fr[order], fc[order], lab[order]
+        splits = np.flatnonzero(np.diff(lab)) + 1
+        cands = []
+        for rr, cc in zip(np.split(fr, splits), np.split(fc, splits)):
+            d = dist[rr, cc]
+            ok = d >= 0
+            if not ok.any():
+                continue  # unreachable segment
+            rr_ok, cc_ok = rr[ok], cc[ok]
+            cen = np.array([rr.mean(), cc.mean()])
+            i = int(np.argmin((rr_ok - cen[0]) ** 2 + (cc_ok - cen[1]) ** 2))
+            tgt = np.array([rr_ok[i], cc_ok[i]])
+            tgt_g = tgt + (r0, c0)
+            if any(np.hypot(*(tgt_g - p)) * cs < BLACKLIST_RADIUS_M for p in self.blacklist):
+                continue
+            path = K.walk_back(parent, int(tgt[0]), int(tgt[1]))
+            cost_m = float(dist[tgt[0], tgt[1]]) / K.STRAIGHT_COST * cs
+            vps = self._viewpoints(path, expl)
+            cells_g = np.stack([rr + r0, cc + c0], axis=1)
+            cands.append(Frontier(cells_g, tgt_g, path + (r0, c0), vps + (r0, c0, 0.0), cost_m=cost_m))
+        if not cands:
+            self.current = None
+            return None
+
+        for f in cands:
+            self._stamp_id += 1
+            if self._stamp_id >= np.iinfo(np.int32).max - 1:
+                self._stamp.fill(0)
+                self._stamp_id = 1
+            f.info_gain = float(
+                K.count_new_cells(
+                    maps.explored, maps.obstacles, f.viewpoints, math.radians(cfg.ray_fov_deg) / 2.0,
+                    math.radians(cfg.ray_step_deg), cfg.ray_range / cs, self._stamp, self._stamp_id,
+                )
+            )
+            f.semantic = self._semantic(maps, f.target_cell)
+        self._score(cands)
+        self.frontiers = cands
+        chosen = max(cands, key=lambda f: f.utility)
+        chosen = self._hysteresis(cands, chosen, maps, agent_xy)
+        self.current = chosen
+        return chosen
+
+    # ---------------------------------------------------------------------------------------
+    def _viewpoints(self, path: np.ndarray, explored: np.ndarray) -> np.ndarray:
+        """(V, 3) (row, col, heading) every viewpoint_stride along ``path`` (crop cells) and at its end."""
+        cs = self.map_cfg.cell_size
+        s = path_length_cells(path) * cs
+        total = s[-1]
+        marks = np.arange(self.cfg.viewpoint_stride, total, self.cfg.viewpoint_stride)
+        idx = np.unique(np.concatenate([np.searchsorted(s, marks), [len(path) - 1]]).astype(np.int64))
+        lo = np.searchsorted(s, s[idx] - TANGENT_HALF_M)
+        hi = np.minimum(np.searchsorted(s, s[idx] + TANGENT_HALF_M), len(path) - 1)
+        d = (path[hi] - path[lo]).astype(np.float64)
+        heading = np.arctan2(d[:, 0], d[:, 1])  # row ~ y, col ~ x
+        # The last viewpoint turns toward nearby unknown cells (their mean direction).
+        end = path[-1]
+        k = int(round(END_LOOK_RADIUS_M / cs))
+        h, w = explored.shape
+        a0, a1, b0, b1 = max(end[0] - k, 0), min(end[0] + k + 1, h), max(end[1] - k, 0), min(end[1] + k + 1, w)
+        ur, uc = np.nonzero(~explored[a0:a1, b0:b1])
+        if ur.size:
+            vr, vc = ur + a0 - end[0], uc + b0 - end[1]
+            norm = np.hypot(vr, vc)
+            norm[norm == 0] = 1.0
+            mr, mc = (vr / norm).sum(), (vc / norm).sum()
+            if mr * mr + mc * mc > 1e-12:
+                heading[-1] = math.atan2(mr, mc)
+        return np.column_stack([path[idx].astype(np.float64), heading])
+
+    def _semantic(self, maps: TopDownMaps, cell: np.ndarray) -> float:
+        """S(f): the best value-map value within semantic_radius of ``cell`` (global)."""
+        k = self._semantic_disk.shape[0] // 2
+        n = self.map_cfg.size_cells
+        r, c = int(cell[0]), int(cell[1])
+        r0, r1, c0, c1 = max(r - k, 0), min(r + k + 1, n), max(c - k, 0), min(c + k + 1, n)
+        disk = self._semantic_disk[r0 - (r - k) : r1 - (r - k), c0 - (c - k) : c1 - (c - k)]
+        vals = maps.value[r0:r1, c0:c1][disk]
+        return float(vals.max()) if vals.size else 0.0
+
+    def _score(self, cands: list[Frontier]) -> None:
+        """Eq. 8 over the current set (or -C~ for the nearest-frontier baseline)."""
+        cfg = self.cfg
+        S = minmax([f.semantic for f in cands])
+        G = minmax([f.info_gain for f in cands])
+        C = minmax([f.cost_m for f in cands])
+        if cfg.selection == "nearest":
+            U = -C
+        else:
+            U = cfg.lambda_info * G - cfg.lambda_dist * C
+            if cfg.use_semantic:
+                U = U + S
+        for f, u, s, g, c in zip(cands, U, S, G, C):
+            f.utility = float(u)
+            f.terms = {"S": float(s), "G": float(g), "C": float(c)}
+
+    def _hysteresis(self, cands: list[Frontier], best: Frontier, maps: TopDownMaps, agent_xy) -> Frontier:
+        """Keep the previous frontier unless ``best`` beats it by switch_margin; blacklist reached targets."""
+        prev = self.current
+        if prev is None:
+            return best
+        cs = self.map_cfg.cell_size
+        d_best, match = math.inf, None
+        for f in cands:
+            d = np.min(np.hypot(*(f.cells - prev.target_cell).T)) * cs
+            if d < d_best:
+                d_best, match = d, f
+        if match is None or d_best > MATCH_RADIUS_M:
+            return best
+        agent_rc = maps.world_to_cell(np.asarray(agent_xy, dtype=np.float64))
+        if np.hypot(*(agent_rc - match.target_cell)) * cs < REACHED_RADIUS_M:
+            # standing on the frontier and it is still there: it cannot be resolved from here
+            self.blacklist.append(match.target_cell.copy())
+            others = [f for f in cands if f is not match]
+            return max(others, key=lambda f: f.utility) if others else match
+        if best is not match and best.utility < match.utility + self.cfg.switch_margin:
+            return match
+        return best
