@@ -67,3 +67,19 @@ def tiny_sam3(seed: int = 0, image_size: int = 56):
     )
     torch.manual_seed(seed)
     return Sam3Model(cfg).eval()
+
+
+def tiny_siglip(seed: int = 0, image_size: int = 32, patch_size: int = 8):
+    """transformers SiglipModel (the class SigLIP2 FixRes checkpoints load as), width 32."""
+    torch = pytest.importorskip("torch")
+    pytest.importorskip("transformers")
+    from transformers import SiglipConfig, SiglipModel
+
+    cfg = SiglipConfig(
+        text_config=dict(vocab_size=len(WORDS), hidden_size=32, num_hidden_layers=2, num_attention_heads=4,
+                         intermediate_size=37, max_position_embeddings=64, projection_size=32),
+        vision_config=dict(image_size=image_size, patch_size=patch_size, hidden_size=32, num_hidden_layers=2,
+                           num_attention_heads=4, intermediate_size=37),
+    )
+    torch.manual_seed(seed)
+    return SiglipModel(cfg).eval()
