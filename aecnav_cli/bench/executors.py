@@ -1,0 +1,228 @@
+"""Executors: where episodes run. In this process, in local worker processes, or on a Ray cluster.
+
+Every executor has the same contract: ``execute(cfg, specs, on_result, runner_factory=..., record_dir=None)``
+runs each spec once and calls ``on_result(result_dict)`` in the calling process as each episode
+finishes (in completion order, not spec order). Each worker builds its runner (world, encoder,
+detector, agent) once and reuses it for every episode it gets. Because the per-episode seed depends
+only on ``(run.seed, episode_id)`` and every episode resets the world, the agent and the global RNGs,
+results do not depend on the executor, the worker count or which worker ran which episode.
+
+An episode that raises is a result (``error`` set), not an exception. An exception out of an executor
+means the machinery failed (backends that cannot be built, a worker process that died); the
+episodes finished before it are already delivered, so ``--resume`` picks up from there.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+from aecnav_cli.bench.runner import EpisodeRunner
+from aecnav_cli.errors import AecnavError, BackendUnavailable
+from aecnav_cli.kinds import EpisodeSpec
+
+OnResult = Callable[[dict], None]
+RunnerFactory = Callable[[Any], EpisodeRunner]
+"""``factory(cfg) -> EpisodeRunner``; must be picklable (a module-level function or class)."""
+
+_THREAD_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+def _record_path(record_dir: Path | None, spec: EpisodeSpec) -> Path | None:
+    if record_dir is None:
+        return None
+    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in spec.episode_id)
+    return Path(record_dir) / f"{safe}.npz"
+
+
+# --------------------------------------------------------------------------------------------
+# In process
+# --------------------------------------------------------------------------------------------
+
+
+def run_inprocess(
+    cfg: Any, specs: list[EpisodeSpec], on_result: OnResult, *,
+    runner_factory: RunnerFactory = EpisodeRunner, record_dir: Path | None = None, runner: EpisodeRunner | None = None,
+) -> None:
+    """``workers=1``: one runner in this process (``runner`` reuses one the caller already built)."""
+    own = runner is None
+    runner = runner or runner_factory(cfg)
+    try:
+        for spec in specs:
+            on_result(runner.run(spec, _record_path(record_dir, spec)))
+    finally:
+        if own:
+            runner.close()
+
+
+# --------------------------------------------------------------------------------------------
+# Local worker processes
+# --------------------------------------------------------------------------------------------
+
+_WORKER_RUNNER: EpisodeRunner | None = None
+_WORKER_ERROR: BaseException | None = None
+
+
+def _worker_init(cfg: Any, runner_factory: RunnerFactory) -> None:
+    global _WORKER_RUNNER, _WORKER_ERROR
+    try:
+        _WORKER_RUNNER = runner_factory(cfg)
+    except BaseException as exc:  # reported with the first task, so the parent fails in one line
+        _WORKER_ERROR = exc
+
+
+def _worker_run(spec: EpisodeSpec, record_path: Path | None) -> dict:
+    if _WORKER_RUNNER is None:
+        err = _WORKER_ERROR
+        if isinstance(err, AecnavError):
+            raise err
+        raise AecnavError(f"a worker could not build its backends: {type(err).__name__}: {err}")
+    return _WORKER_RUNNER.run(spec, record_path)
+
+
+@contextlib.contextmanager
+def _child_threads(n_threads: int) -> Iterator[None]:
+    """Set the thread-count variables that spawned children read at import (restored after)."""
+    saved = {k: os.environ.get(k) for k in _THREAD_ENV}
+    for k in _THREAD_ENV:
+        if saved[k] is None:  # the user's explicit setting wins
+            os.environ[k] = str(n_threads)
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def run_local(
+    cfg: Any, specs: list[EpisodeSpec], on_result: OnResult, *, workers: int,
+    runner_factory: RunnerFactory = EpisodeRunner, record_dir: Path | None = None, start_method: str = "spawn",
+) -> None:
+    """``workers`` processes (``spawn`` context: safe with threads, CUDA and on every OS).
+
+    Each child limits its math libraries to ``cores // workers`` threads, so N workers do not
+    oversubscribe the machine.
+    """
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    workers = max(1, min(int(workers), len(specs)))
+    if not specs:
+        return
+    ctx = mp.get_context(start_method)
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init, initargs=(cfg, runner_factory))
+    try:
+        with _child_threads(threads):
+            pending = {pool.submit(_worker_run, s, _record_path(record_dir, s)): s for s in specs}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                spec = pending.pop(fut)
+                try:
+                    result = fut.result()
+                except BrokenProcessPool:
+                    raise AecnavError(
+                        f"a worker process died while running episode {spec.episode_id!r} (out of memory? a crash "
+                        "in a backend?); finished episodes are saved, rerun with --resume to continue"
+                    ) from None
+                on_result(result)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+# --------------------------------------------------------------------------------------------
+# Ray
+# --------------------------------------------------------------------------------------------
+
+
+def _import_ray():
+    try:
+        import ray
+    except ImportError:
+        raise BackendUnavailable("run.executor=ray needs Ray: pip install 'aecnav[ray]' (or pip install 'ray[default]')") from None
+    return ray
+
+
+class _RayWorker:
+    """One Ray actor: builds its runner once, then runs the episodes it is sent."""
+
+    def __init__(self, cfg: Any, runner_factory: RunnerFactory) -> None:
+        self.runner = runner_factory(cfg)
+
+    def run(self, spec: EpisodeSpec) -> dict:
+        return self.runner.run(spec, None)
+
+
+def run_ray(
+    cfg: Any, specs: list[EpisodeSpec], on_result: OnResult, *, workers: int, address: str | None,
+    runner_factory: RunnerFactory = EpisodeRunner, record_dir: Path | None = None,
+) -> None:
+    """``workers`` Ray actors (one CPU each) on the cluster at ``address`` (None: start a local one).
+
+    If Ray is already initialised in this process, that session is used as it is.
+    """
+    if record_dir is not None:
+        raise AecnavError("frame recording writes on the worker's disk; record with run.executor=local")
+    if not specs:
+        return
+    ray = _import_ray()
+    if not ray.is_initialized():
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    actor_cls = ray.remote(num_cpus=1)(_RayWorker)
+    n = max(1, min(int(workers), len(specs)))
+    actors = [actor_cls.remote(cfg, runner_factory) for _ in range(n)]
+    queue = list(specs)
+    in_flight: dict[Any, tuple[Any, EpisodeSpec]] = {}
+
+    def feed(actor: Any) -> None:
+        if queue:
+            spec = queue.pop(0)
+            in_flight[actor.run.remote(spec)] = (actor, spec)
+
+    try:
+        for actor in actors:
+            feed(actor)
+        while in_flight:
+            ready, _ = ray.wait(list(in_flight), num_returns=1)
+            actor, spec = in_flight.pop(ready[0])
+            try:
+                result = ray.get(ready[0])
+            except Exception as exc:
+                cause = getattr(exc, "cause", None) or exc
+                if isinstance(cause, AecnavError):
+                    raise cause from None
+                raise AecnavError(f"Ray worker failed on episode {spec.episode_id!r}: {type(cause).__name__}: {cause}") from None
+            on_result(result)
+            feed(actor)
+    finally:
+        for ref in in_flight:
+            ray.cancel(ref, force=True)
+        for actor in actors:
+            ray.kill(actor)
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def execute(
+    cfg: Any, specs: list[EpisodeSpec], on_result: OnResult, *,
+    runner_factory: RunnerFactory = EpisodeRunner, record_dir: Path | None = None, runner: EpisodeRunner | None = None,
+) -> None:
+    """Run ``specs`` with the executor and worker count ``cfg.run`` names."""
+    run = cfg.run
+    if run.executor == "ray":
+        run_ray(cfg, specs, on_result, workers=run.workers, address=run.ray_address,
+                runner_factory=runner_factory, record_dir=record_dir)
+    elif run.workers <= 1 or len(specs) <= 1:
+        run_inprocess(cfg, specs, on_result, runner_factory=runner_factory, record_dir=record_dir, runner=runner)
+    else:
+        run_local(cfg, specs, on_result, workers=run.workers, runner_factory=runner_factory, record_dir=record_dir)

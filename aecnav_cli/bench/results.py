@@ -1,0 +1,233 @@
+"""A results folder, and running a benchmark into one so that nothing is lost.
+
+Layout of ``DIR``:
+
+- ``config.yaml``: the resolved RunConfig (``RunConfig.to_data()``), written atomically.
+- ``versions.json``: the plugin distribution and version behind each backend, and aecnav's own.
+- ``episodes.jsonl``: append-only, one complete JSON line per finished episode (an EpisodeResult,
+  see :mod:`aecnav_cli.bench.runner`). Each line is appended with a single ``os.write`` on an
+  ``O_APPEND`` descriptor and fsync'ed, so a kill -9 loses at most the episodes in flight and
+  leaves at worst a torn last line, which readers ignore and ``--resume`` cuts off.
+- ``summary.json``: :func:`summarize` of the jsonl, rewritten atomically after every run; always
+  recomputable from the jsonl alone.
+- ``frames/<episode_id>.npz``: per-episode frames when recording was asked for.
+
+Resuming runs the episodes of the config's episode set whose id is not yet in the jsonl (an episode
+recorded as an error counts as done: rerun it in a fresh folder after fixing the cause).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from aecnav_cli.errors import AecnavError
+
+CONFIG_FILE, VERSIONS_FILE, EPISODES_FILE, SUMMARY_FILE = "config.yaml", "versions.json", "episodes.jsonl", "summary.json"
+EXECUTION_ONLY = ("workers", "executor", "ray_address", "out", "record")
+"""``run.*`` fields that change how a run executes but not its results; a resume may change them."""
+
+# --------------------------------------------------------------------------------------------
+# Atomic files
+# --------------------------------------------------------------------------------------------
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to a temporary file beside ``path``, fsync, then ``os.replace`` it into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def _json_default(value: Any) -> Any:
+    if hasattr(value, "item") and callable(value.item):  # numpy scalars
+        return value.item()
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
+
+
+def to_json(obj: Any, indent: int | None = None) -> str:
+    """JSON with numpy values converted; NaN and infinities become null."""
+    return json.dumps(_finite(obj), default=_json_default, indent=indent, allow_nan=False)
+
+
+def _finite(obj: Any) -> Any:
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {str(k): _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return _finite(obj.item())
+    if isinstance(obj, np.ndarray):
+        return _finite(obj.tolist())
+    return obj
+
+
+# --------------------------------------------------------------------------------------------
+# episodes.jsonl
+# --------------------------------------------------------------------------------------------
+
+
+def append_jsonl(path: Path, record: dict) -> None:
+    """Append ``record`` as one line: a single write of the whole line with O_APPEND, then fsync."""
+    line = (to_json(record) + "\n").encode("utf-8")
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        written = os.write(fd, line)
+        if written != len(line):  # a full disk; the torn line is cut off by the next resume
+            raise OSError(f"{path}: short write ({written} of {len(line)} bytes); is the disk full?")
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def scan_jsonl(path: Path) -> tuple[list[dict], int, int]:
+    """``(records, good_bytes, n_bad)``: the complete, valid lines; the byte length of the leading
+    run of good lines; and how many lines were torn or invalid (and ignored)."""
+    path = Path(path)
+    if not path.exists():
+        return [], 0, 0
+    data = path.read_bytes()
+    records: list[dict] = []
+    good_bytes, n_bad, pos, clean = 0, 0, 0, True
+    while pos < len(data):
+        end = data.find(b"\n", pos)
+        complete = end != -1
+        chunk = data[pos:end] if complete else data[pos:]
+        pos = end + 1 if complete else len(data)
+        record = None
+        if complete and chunk.strip():
+            try:
+                record = json.loads(chunk)
+            except (json.JSONDecodeError, UnicodeDecodeError):
+                record = None
+        if isinstance(record, dict) and "episode_id" in record:
+            records.append(record)
+            if clean:
+                good_bytes = pos
+        elif chunk.strip():
+            n_bad, clean = n_bad + 1, False
+        elif clean:
+            good_bytes = pos
+    return records, good_bytes, n_bad
+
+
+def read_episodes(path: Path) -> list[dict]:
+    """The finished episodes of a jsonl, first line per episode id; torn or invalid lines ignored."""
+    records, _, _ = scan_jsonl(path)
+    seen: set[str] = set()
+    out = []
+    for r in records:
+        if r["episode_id"] not in seen:
+            seen.add(r["episode_id"])
+            out.append(r)
+    return out
+
+
+def repair_jsonl(path: Path) -> int:
+    """Make the file hold exactly its valid lines; returns how many lines were dropped.
+
+    The usual case is the torn last line of a killed run: the file is truncated after the last
+    complete line. Invalid lines elsewhere (a hand-edited file) make it rewrite atomically.
+    """
+    path = Path(path)
+    if not path.exists():
+        return 0
+    records, good_bytes, n_bad = scan_jsonl(path)
+    data = path.read_bytes()
+    if len(data) == good_bytes:
+        return 0
+    if _only_tail_bad(data, good_bytes):
+        os.truncate(path, good_bytes)
+    else:
+        atomic_write_text(path, "".join(to_json(r) + "\n" for r in records))
+    return max(n_bad, 1)
+
+
+def _only_tail_bad(data: bytes, good_bytes: int) -> bool:
+    """True when everything after ``good_bytes`` is one last (torn) line."""
+    rest = data[good_bytes:]
+    return rest.count(b"\n") <= 1 and not rest.rstrip(b"\n").count(b"\n")
+
+
+# --------------------------------------------------------------------------------------------
+# Configs of a results folder
+# --------------------------------------------------------------------------------------------
+
+
+def _comparable(data: dict) -> dict:
+    data = yaml.safe_load(yaml.safe_dump(data))  # normalise tuples, key order
+    run = dict(data.get("run") or {})
+    for key in EXECUTION_ONLY:
+        run.pop(key, None)
+    data["run"] = run
+    return data
+
+
+def _first_difference(a: Any, b: Any, path: str = "") -> str | None:
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b), key=str):
+            sub = f"{path}.{key}" if path else str(key)
+            if key not in a or key not in b:
+                return sub
+            diff = _first_difference(a[key], b[key], sub)
+            if diff:
+                return diff
+        return None
+    return None if a == b else (path or "<root>")
+
+
+def _get(data: Any, dotted: str) -> Any:
+    for part in dotted.split("."):
+        if not isinstance(data, dict) or part not in data:
+            return "<absent>"
+        data = data[part]
+    return data
+
+
+def check_same_config(stored: dict, requested: dict, result_dir: Path) -> None:
+    """One-line error unless two configs agree on everything that affects results."""
+    a, b = _comparable(stored), _comparable(requested)
+    diff = _first_difference(a, b)
+    if diff:
+        raise AecnavError(
+            f"{result_dir} was run with {diff}={_get(a, diff)!r} but the requested config has {_get(b, diff)!r}; "
+            f"resume without --config to continue that run, or give a new --out"
+        )
+
+
+def read_config_data(result_dir: Path) -> dict:
+    path = Path(result_dir) / CONFIG_FILE
+    if not path.is_file():
+        raise AecnavError(f"{result_dir}: no {CONFIG_FILE}, so there is no run to resume here")
+    data = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(data, dict):
+        raise AecnavError(f"{path}: not a config mapping")
+    return data

@@ -1,0 +1,332 @@
+"""The episode runner: one world, one encoder, one detector and one agent, reused episode after episode.
+
+An :class:`EpisodeRunner` builds its backends through the plugin registry once; :meth:`EpisodeRunner.run`
+drives one episode to STOP or the step budget and returns a plain-data *EpisodeResult* (a dict that
+goes into ``episodes.jsonl`` as one line). The runner, not the agent, owns the step budget and times
+the "sensing" stage (``world.reset`` / ``world.act``).
+
+Failure causes, decided once the episode ended, first match wins:
+
+1. ``None``: the world scored a success.
+2. ``error``: the episode raised (the result carries ``error`` and ``traceback``).
+3. ``stopped_at_distractor``: the agent called STOP away from every goal instance (the world's
+   ``stopped_near_category``, when it reports one, names what it stopped at).
+4. ``stuck``: the budget ran out and the agent's last reason says it is stuck.
+5. ``no_frontiers``: the budget ran out and the agent's last reason says there was no frontier left.
+   (Then ``stuck`` again: the agent moved less than ``STUCK_DISPLACEMENT_M`` over its last
+   ``STUCK_WINDOW_STEPS`` steps.)
+6. ``never_saw_target``: the budget ran out and no frame ever showed at least
+   ``MIN_TARGET_FRACTION`` of its pixels on a goal instance (ground truth, for metrics only).
+7. ``saw_but_did_not_stop``: the target was seen but no cluster was ever committed to.
+8. ``budget_exhausted``: a cluster was committed to, but the budget ran out before STOP.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import sys
+import time
+import traceback
+import zlib
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from aecnav_cli.kinds import Action, EpisodeSpec, Observation
+
+STAGES = ("sensing", "perception", "evidence", "mapping", "planning", "scheduling")
+"""Per-step stages every result reports (the paper's Table VII, plus the split of perception)."""
+MIN_TARGET_FRACTION = 0.001
+"""A goal instance counts as seen when it covers at least this share of a frame's pixels."""
+STUCK_WINDOW_STEPS = 50
+STUCK_DISPLACEMENT_M = 0.25
+_TRUTH_STRIDE = 4  # the "ever saw the target" check counts every 4th pixel in each direction
+
+AgentFactory = Callable[[Any, Any, Any], Any]
+"""``factory(nav_cfg, encoder, detector) -> agent`` with the interface of ``aecnav_cli.nav.agent.Agent``."""
+
+
+def episode_seed(run_seed: int, episode_id: str) -> int:
+    """The per-episode seed: CRC-32 of ``"<run_seed>/<episode_id>"`` (stable across processes, unlike hash())."""
+    return zlib.crc32(f"{int(run_seed)}/{episode_id}".encode("utf-8")) & 0x7FFFFFFF
+
+
+def stage_stats(samples_ms: list[float]) -> dict[str, float]:
+    """``{"median", "p95", "sum", "n"}`` of one stage's per-step times in ms (zeros when empty)."""
+    if not samples_ms:
+        return {"median": 0.0, "p95": 0.0, "sum": 0.0, "n": 0}
+    arr = np.asarray(samples_ms, dtype=np.float64)
+    return {
+        "median": round(float(np.median(arr)), 4),
+        "p95": round(float(np.percentile(arr, 95)), 4),
+        "sum": round(float(arr.sum()), 4),
+        "n": int(arr.size),
+    }
+
+
+def _seed_globals(seed: int) -> None:
+    """Seed the global RNGs a sloppy backend might use, so results never depend on worker assignment."""
+    random.seed(seed)
+    np.random.seed(seed % (2**32))
+    torch = sys.modules.get("torch")  # only when a backend already imported it: never import torch here
+    if torch is not None:
+        torch.manual_seed(seed)
+
+
+class _ScoreTap:
+    """Wraps an encoder and remembers the scene score of the last frame it encoded (for recordings)."""
+
+    def __init__(self, encoder: Any) -> None:
+        self._encoder = encoder
+        self.last_scene_score = math.nan
+
+    def reset(self, goal: str, confusers: list[str], seed: int) -> None:
+        self.last_scene_score = math.nan
+        self._encoder.reset(goal, confusers, seed)
+
+    def encode(self, obs: Observation):
+        features = self._encoder.encode(obs)
+        self.last_scene_score = float(features.scene_score)
+        return features
+
+    def close(self) -> None:
+        self._encoder.close()
+
+    def __getattr__(self, name: str) -> Any:  # anything else the agent asks of its encoder
+        return getattr(self._encoder, name)
+
+
+class _FrameRecorder:
+    """Collects the frames of one episode for ``--record-frames``.
+
+    The file (``np.savez_compressed``) holds: ``depth`` (N, H, W) float32 metres, 0 = invalid;
+    ``pose`` (N, 4, 4) float64 pose_world_from_cam; ``rgb`` (N, H, W, 3) uint8; ``scene_score`` (N,)
+    float32 (NaN where the encoder did not run); ``fx``, ``fy``, ``cx``, ``cy`` (pixels), ``width``,
+    ``height``, ``depth_min_m``, ``depth_max_m`` scalars; ``episode_id``, ``object_category`` strings.
+    Frame i is the observation the agent decided on at step i.
+    """
+
+    def __init__(self) -> None:
+        self.depth: list[np.ndarray] = []
+        self.pose: list[np.ndarray] = []
+        self.rgb: list[np.ndarray] = []
+        self.score: list[float] = []
+        self.camera = None
+
+    def add(self, obs: Observation, scene_score: float) -> None:
+        self.camera = obs.camera
+        self.depth.append(np.asarray(obs.depth_m, dtype=np.float32))
+        self.pose.append(np.asarray(obs.pose_world_from_cam, dtype=np.float64))
+        self.rgb.append(np.asarray(obs.rgb, dtype=np.uint8))
+        self.score.append(scene_score)
+
+    def save(self, path: Path, spec: EpisodeSpec) -> None:
+        from aecnav_cli.bench.results import atomic_write_bytes  # late: results imports this module
+
+        import io
+
+        cam = self.camera
+        buf = io.BytesIO()
+        np.savez_compressed(
+            buf,
+            depth=np.stack(self.depth) if self.depth else np.zeros((0, 0, 0), np.float32),
+            pose=np.stack(self.pose) if self.pose else np.zeros((0, 4, 4)),
+            rgb=np.stack(self.rgb) if self.rgb else np.zeros((0, 0, 0, 3), np.uint8),
+            scene_score=np.asarray(self.score, dtype=np.float32),
+            fx=cam.fx if cam else 0.0, fy=cam.fy if cam else 0.0,
+            cx=cam.cx if cam else 0.0, cy=cam.cy if cam else 0.0,
+            width=cam.width if cam else 0, height=cam.height if cam else 0,
+            depth_min_m=cam.depth_min_m if cam else 0.0, depth_max_m=cam.depth_max_m if cam else 0.0,
+            episode_id=spec.episode_id, object_category=spec.object_category,
+        )
+        atomic_write_bytes(Path(path), buf.getvalue())
+
+
+def _goal_pixels(obs: Observation, goal: str) -> int:
+    """Pixels (on the strided grid, scaled back) showing an instance of category ``goal``."""
+    truth = obs.truth
+    if truth is None:
+        return 0
+    goal_key = goal.strip().lower().replace("_", " ")
+    ids = [i for i, c in truth.categories.items() if c.strip().lower().replace("_", " ") == goal_key]
+    if not ids:
+        return 0
+    sub = truth.instance_ids[::_TRUTH_STRIDE, ::_TRUTH_STRIDE]
+    return int(np.isin(sub, np.asarray(ids)).sum()) * _TRUTH_STRIDE * _TRUTH_STRIDE
+
+
+def _default_agent_factory(nav_cfg: Any, encoder: Any, detector: Any) -> Any:
+    from aecnav_cli.nav.agent import Agent
+
+    return Agent(nav_cfg, encoder, detector)
+
+
+class EpisodeRunner:
+    """Runs episodes of one RunConfig; builds its backends and agent once, at construction.
+
+    ``registry`` defaults to the process-wide plugin registry; ``agent_factory`` to the AECNav agent.
+    Use it as a context manager (or call :meth:`close`) to release the backends.
+    """
+
+    def __init__(self, cfg: Any, *, registry: Any = None, agent_factory: AgentFactory | None = None) -> None:
+        if registry is None:
+            from aecnav_cli.plugins import get_registry
+
+            registry = get_registry()
+        self.cfg = cfg
+        self.world = registry.create(cfg.world_kind, cfg.world)
+        self.encoder = registry.create("encoder", cfg.encoder)
+        self.detector = registry.create("detector", cfg.detector)
+        self._tap = _ScoreTap(self.encoder)
+        self.agent = (agent_factory or _default_agent_factory)(cfg.nav, self._tap, self.detector)
+        self._episodes: list[EpisodeSpec] | None = None
+
+    # -- episodes ---------------------------------------------------------------------------
+
+    def episodes(self) -> list[EpisodeSpec]:
+        """The first ``run.episodes`` of the world's episode set (all when it is null)."""
+        if self._episodes is None:
+            specs = list(self.world.episodes())
+            n = self.cfg.run.episodes
+            self._episodes = specs[:n] if n is not None else specs
+            ids = [s.episode_id for s in self._episodes]
+            if len(set(ids)) != len(ids):
+                raise ValueError("the world's episode set repeats episode ids; results are keyed by them")
+        return self._episodes
+
+    def run(self, spec: EpisodeSpec, record_frames: Path | None = None) -> dict[str, Any]:
+        """Run one episode; never raises for an episode that fails (the result records the error)."""
+        seed = episode_seed(self.cfg.run.seed, spec.episode_id)
+        result: dict[str, Any] = {
+            "episode_id": spec.episode_id, "scene_id": spec.scene_id,
+            "object_category": spec.object_category, "seed": seed,
+        }
+        t0 = time.perf_counter()
+        try:
+            result.update(self._run(spec, seed, record_frames))
+            result["error"] = None
+        except Exception as exc:  # an episode that raises is recorded and the run goes on
+            result.update(
+                success=False, spl=0.0, soft_spl=0.0, distance_to_goal=None, steps=None, path_length=None,
+                stage_ms={}, gate_calls=0, gate_skips=0, failure_cause="error",
+                error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc(),
+            )
+        result["wall_s"] = round(time.perf_counter() - t0, 4)
+        return result
+
+    def _run(self, spec: EpisodeSpec, seed: int, record_frames: Path | None) -> dict[str, Any]:
+        max_steps = int(self.cfg.nav.control.max_steps)
+        agent = self.agent
+        _seed_globals(seed)
+        sensing: list[float] = []
+        t = time.perf_counter()
+        obs = self.world.reset(spec, seed)
+        sensing.append((time.perf_counter() - t) * 1e3)
+        agent.reset(spec.object_category, seed)
+        timings = getattr(agent, "timings_ms", {}) or {}
+        start_len = {k: len(v) for k, v in timings.items()}  # works whether reset clears them or not
+        gate = getattr(agent, "gate", None)
+        evidence = getattr(agent, "evidence", None)
+        gate0 = (getattr(gate, "calls", 0), getattr(gate, "skips", 0))
+        recorder = _FrameRecorder() if record_frames is not None else None
+        min_px = None
+        saw_target, committed, first_seen_step = False, False, None
+        positions: list[np.ndarray] = []
+        stopped, steps = False, 0
+        while steps < max_steps:
+            if min_px is None:
+                min_px = max(1, int(MIN_TARGET_FRACTION * obs.depth_m.shape[0] * obs.depth_m.shape[1]))
+            if not saw_target and _goal_pixels(obs, spec.object_category) >= min_px:
+                saw_target, first_seen_step = True, steps
+            positions.append(obs.position_xy)
+            action = agent.step(obs)
+            if recorder is not None:
+                recorder.add(obs, self._tap.last_scene_score)
+            if not committed and evidence is not None and evidence.committed() is not None:
+                committed = True
+            steps += 1
+            t = time.perf_counter()
+            obs = self.world.act(action)
+            sensing.append((time.perf_counter() - t) * 1e3)
+            if action == Action.STOP:
+                stopped = True
+                break
+        metrics = dict(self.world.metrics())
+        stage_ms = {"sensing": stage_stats(sensing)}
+        for name, values in timings.items():
+            stage_ms[name] = stage_stats(list(values)[start_len.get(name, 0):])
+        stage_ms["steps"] = steps
+        if recorder is not None:
+            recorder.save(Path(record_frames), spec)
+        reason = str(getattr(agent, "last_reason", "") or "")
+        cause = failure_cause(
+            success=bool(metrics.get("success", False)), stopped=stopped, saw_target=saw_target,
+            committed=committed, positions=positions, last_reason=reason,
+        )
+        out = {
+            "success": bool(metrics.get("success", False)),
+            "spl": float(metrics.get("spl", 0.0)),
+            "soft_spl": float(metrics.get("soft_spl", 0.0)),
+            "distance_to_goal": _maybe_float(metrics.get("distance_to_goal")),
+            "steps": steps,
+            "path_length": _maybe_float(metrics.get("path_length")),
+            "collisions": metrics.get("collisions"),
+            "stopped": stopped,
+            "stopped_near_category": metrics.get("stopped_near_category"),
+            "saw_target": saw_target,
+            "first_seen_step": first_seen_step,
+            "committed": committed,
+            "last_reason": reason or None,
+            "stage_ms": stage_ms,
+            "gate_calls": int(getattr(gate, "calls", 0)) - gate0[0],
+            "gate_skips": int(getattr(gate, "skips", 0)) - gate0[1],
+            "failure_cause": cause,
+        }
+        return out
+
+    # -- lifetime ---------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Close the backends (idempotent)."""
+        for backend in (self.world, self.encoder, self.detector):
+            try:
+                backend.close()
+            except Exception:
+                pass
+
+    def __enter__(self) -> "EpisodeRunner":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def _maybe_float(value: Any) -> float | None:
+    return None if value is None else float(value)
+
+
+def failure_cause(
+    *, success: bool, stopped: bool, saw_target: bool, committed: bool,
+    positions: list[np.ndarray], last_reason: str = "",
+) -> str | None:
+    """The failure cause of a finished episode, by the rule in this module's docstring."""
+    if success:
+        return None
+    if stopped:
+        return "stopped_at_distractor"
+    reason = last_reason.lower()
+    if "stuck" in reason:
+        return "stuck"
+    if "frontier" in reason and ("no " in reason or "none" in reason or "no_" in reason):
+        return "no_frontiers"
+    if len(positions) >= STUCK_WINDOW_STEPS:
+        moved = np.linalg.norm(np.asarray(positions[-STUCK_WINDOW_STEPS:]) - positions[-1], axis=1).max()
+        if moved < STUCK_DISPLACEMENT_M:
+            return "stuck"
+    if not saw_target:
+        return "never_saw_target"
+    if not committed:
+        return "saw_but_did_not_stop"
+    return "budget_exhausted"
