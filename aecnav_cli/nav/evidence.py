@@ -55,12 +55,15 @@ def backproject_mask(
     Every ``stride``-th pixel in each direction is used (all pixels if that leaves too few).
     Returns (N, 3) float64, world metres.
     """
-    valid = mask & (depth_m >= camera.depth_min_m) & (depth_m <= camera.depth_max_m)
-    s = stride
-    rows, cols = np.nonzero(valid[::s, ::s])
+    def valid_pixels(s: int):
+        d = depth_m[::s, ::s]
+        return np.nonzero(mask[::s, ::s] & (d >= camera.depth_min_m) & (d <= camera.depth_max_m))
+
+    s = max(int(stride), 1)
+    rows, cols = valid_pixels(s)
     if rows.size < _MIN_STRIDED_POINTS and s > 1:
         s = 1
-        rows, cols = np.nonzero(valid)
+        rows, cols = valid_pixels(1)
     v = rows * s
     u = cols * s
     z = depth_m[v, u].astype(np.float64)
