@@ -121,7 +121,8 @@ class Agent:
                 return action, goal_xy, None
             # the committed cluster cannot be reached from here: explore until it can
         for _ in range(_FRONTIER_RETRIES):
-            frontier = self.explorer.best_frontier(self.maps, xy, yaw)
+            # plan around the cells the controller found blocked by collisions, as it does itself
+            frontier = self.explorer.best_frontier(self.maps, xy, yaw, blocked=getattr(self.controller, "overlay", None))
             if frontier is None:
                 self.last_reason = "no frontiers" + (" (target unreachable)" if target is not None else "")
                 return Action.STOP, None, None

@@ -105,3 +105,37 @@ def test_the_method_never_reads_ground_truth():
         tree = ast.parse(inspect.getsource(module))
         reads = [n.lineno for n in ast.walk(tree) if isinstance(n, ast.Attribute) and n.attr == "truth"]
         assert reads == [], f"{module.__name__} reads .truth at lines {reads}"
+
+
+class _TargetUnreachable:
+    """A controller stand-in that cannot reach anything near the chair but reaches everything else."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.overlay = inner.overlay
+        self.goals = []
+
+    def spinning(self):
+        return False
+
+    def reset(self):
+        self.inner.reset()
+
+    def toward(self, goal_xy, maps, agent_xy, yaw):
+        self.goals.append(None if goal_xy is None else tuple(goal_xy))
+        self.blocked = goal_xy is not None and 1.5 < goal_xy[0] < 2.5 and 1.0 < goal_xy[1] < 1.8
+        self.path_cells = None
+        return Action.TURN_LEFT if self.blocked else Action.MOVE_FORWARD
+
+
+def test_unreachable_committed_cluster_sends_the_agent_exploring():
+    world = BoxWorld({"chair": CHAIR}, start_yaw=0.6)  # the chair is in view at once
+    agent = Agent(NAV, FakeEncoder(world, {}), FakeDetector(world, {"chair": (0.8, 0.2)}), TABLE)
+    agent.reset("chair", seed=0)
+    agent.controller = _TargetUnreachable(agent.controller)
+    obs = world.observe()
+    for _ in range(3):
+        action = agent.step(obs)
+    assert agent.evidence.committed() is not None
+    assert action == Action.MOVE_FORWARD and agent.last_reason == "explore"
+    assert agent.snapshot()["frontier_target_xy"] is not None
