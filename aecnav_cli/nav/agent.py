@@ -1,8 +1,8 @@
 """The AECNav agent: one step of the loop of paper Sec. III, each stage timed (Table VII).
 
     features   = encoder.encode(obs)                            # Sec. III-A, once per frame
-    maps.integrate(depth, camera, pose, features.scene_score)   # occupancy, explored, value map
     detections = detector.detect(obs, features) if gate.is_open(features) else []
+    maps.integrate(depth, camera, pose, features.scene_score)   # occupancy, explored, value map
     evidence.update(detections, obs, gate_open)                 # Sec. III-B, log-odds beliefs
     target     = evidence.committed()
     STOP if evidence.should_stop(agent_xy)
@@ -25,7 +25,7 @@ from aecnav_cli.nav.evidence import Cluster, Evidence
 from aecnav_cli.nav.explore import Explorer
 from aecnav_cli.nav.maps import TopDownMaps
 from aecnav_cli.nav.params import NavConfig
-from aecnav_cli.nav.perception import Gate, check_detections
+from aecnav_cli.nav.perception import Gate, perceive
 from aecnav_cli.nav.timing import StageTimer
 
 STAGES = ("perception", "evidence", "mapping", "planning", "scheduling")
@@ -81,15 +81,11 @@ class Agent:
     def step(self, obs: Observation) -> Action:
         """One decision from one RGB-D frame."""
         t = self.timer
-        with t.stage("perception"):
-            features = self.encoder.encode(obs)
+        with t.stage("perception"):  # one encoder pass; the detector only when the gate opens
+            seen = perceive(obs, self.encoder, self.detector, self.gate)
+        features, detections, gate_open = seen.features, seen.detections, seen.gate_open
         with t.stage("mapping"):
             self.maps.integrate(obs.depth_m, obs.camera, obs.pose_world_from_cam, features.scene_score)
-        with t.stage("perception"):
-            gate_open = self.gate.is_open(features)
-            detections = []
-            if gate_open:
-                detections = check_detections(self.detector.detect(obs, features), obs, type(self.detector).__name__)
         with t.stage("evidence"):
             self.evidence.update(detections, obs, gate_open)
 
