@@ -1,0 +1,148 @@
+"""``aecnav report DIR``: one self-contained ``report.html`` (no network: styles inline, images base64).
+
+For a run folder: the summary table, SR and SPL per goal category, histograms of steps and path
+length, the per-stage latency breakdown, failure causes and errored episodes. For an ablation folder
+(one with ``ablation.json``): the comparison table, the heatmap, SR per variant, and the base run.
+Plots need matplotlib (extra ``viz``); without it the report has the tables and says so.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+from pathlib import Path
+from typing import Any, Sequence
+
+from aecnav_cli.bench import plots
+from aecnav_cli.bench import results as R
+from aecnav_cli.bench.summary import summarize_records
+from aecnav_cli.errors import AecnavError
+
+_CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2em auto;max-width:1100px;color:#222;padding:0 1em}
+h1{font-size:1.5em}h2{font-size:1.2em;margin-top:1.8em;border-bottom:1px solid #ddd}
+table{border-collapse:collapse;margin:.6em 0;font-size:.9em}td,th{border:1px solid #ccc;padding:.25em .6em;text-align:right}
+th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}.note{color:#666;font-size:.9em}
+img{max-width:100%;margin:.4em .6em .4em 0}pre{background:#f6f6f6;padding:.6em;overflow-x:auto;font-size:.8em}
+"""
+
+
+def _e(x: Any) -> str:
+    return html.escape("" if x is None else str(x))
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    head = "".join(f"<th>{_e(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{_e(c)}</td>" for c in row) + "</tr>" for row in rows)
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _img(png: bytes | None, alt: str) -> str:
+    if png is None:
+        return ""
+    return f'<img alt="{_e(alt)}" src="data:image/png;base64,{base64.b64encode(png).decode("ascii")}">'
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.1f}"
+
+
+def _num(x: float | None, fmt: str = "{:.2f}") -> str:
+    return "-" if x is None else fmt.format(x)
+
+
+def _page(title: str, body: str) -> str:
+    note = "" if plots.have_matplotlib() else (
+        '<p class="note">matplotlib is not installed, so this report has tables only '
+        "(pip install 'aecnav[viz]' for the plots).</p>")
+    return (f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{_e(title)}</title>"
+            f"<style>{_CSS}</style></head><body><h1>{_e(title)}</h1>{note}{body}</body></html>\n")
+
+
+def run_sections(result_dir: Path) -> str:
+    """The HTML sections of one run folder."""
+    result_dir = Path(result_dir)
+    episodes = R.read_episodes(result_dir / R.EPISODES_FILE)
+    if not episodes:
+        return f"<p>{_e(result_dir)} has no finished episodes yet.</p>"
+    s = summarize_records(episodes)
+    ok = [e for e in episodes if not e.get("error")]
+    parts = ["<h2>Summary</h2>", _table(["metric", "value"], [
+        ("episodes", s["n_episodes"]), ("errors", s["n_errors"]),
+        ("SR (%)", _pct(s["sr"])), ("SPL (%)", _pct(s["spl"])), ("soft SPL (%)", _pct(s["soft_spl"])),
+        ("DTG (m)", _num(s["dtg_m"])), ("steps / episode", _num(s["mean_steps"], "{:.1f}")),
+        ("path length (m)", _num(s["mean_path_length_m"])), ("s / episode", _num(s["s_per_episode"])),
+        ("method ms / step", _num(s["ms_per_step"], "{:.1f}")), ("gate skip rate (%)", _pct(s["gate_skip_rate"])),
+    ])]
+    cats = s["per_category"]
+    parts += ["<h2>Per goal category</h2>",
+              _table(["category", "episodes", "SR (%)", "SPL (%)"],
+                     [(c, v["n"], _pct(v["sr"]), _pct(v["spl"])) for c, v in cats.items()]),
+              _img(plots.bars_png(list(cats), {"SR": [100 * (v["sr"] or 0) for v in cats.values()],
+                                               "SPL": [100 * (v["spl"] or 0) for v in cats.values()]},
+                                  "SR and SPL per goal category", "%"), "SR and SPL per category")]
+    parts += ["<h2>Steps and path length</h2>",
+              _img(plots.hist_png([e.get("steps") for e in ok], "steps per episode", "steps"), "steps histogram"),
+              _img(plots.hist_png([e.get("path_length") for e in ok], "path length per episode", "metres"), "path length histogram")]
+    stages = s["stages"]
+    parts += ["<h2>Per-stage latency</h2>",
+              _table(["stage", "median ms", "p95 ms", "mean ms", "ms per step"],
+                     [(k, _num(v["median_ms"]), _num(v["p95_ms"]), _num(v["mean_ms"]), _num(v["ms_per_step"]))
+                      for k, v in stages.items()]),
+              '<p class="note">median and p95: medians over episodes of each episode\'s median and 95th percentile; '
+              "ms per step: the stage's total time over all steps.</p>",
+              _img(plots.bars_png(list(stages), {"median": [v["median_ms"] for v in stages.values()],
+                                                 "p95": [v["p95_ms"] for v in stages.values()]},
+                                  "per-stage latency", "ms"), "stage latency")]
+    causes = s["failure_causes"]
+    parts += ["<h2>Failure causes</h2>",
+              _table(["cause", "episodes"], list(causes.items())) if causes else "<p>No failed episodes.</p>",
+              _img(plots.bars_png(list(causes), {"episodes": list(causes.values())}, "failure causes", "episodes")
+                   if causes else None, "failure causes")]
+    errors = [e for e in episodes if e.get("error")]
+    if errors:
+        parts += ["<h2>Errors</h2>", _table(["episode", "error"], [(e["episode_id"], e["error"]) for e in errors]),
+                  f"<pre>{_e(errors[0].get('traceback'))}</pre>"]
+    cfg_path = result_dir / R.CONFIG_FILE
+    if cfg_path.exists():
+        parts += ["<h2>Configuration</h2>", f"<pre>{_e(cfg_path.read_text())}</pre>"]
+    if (result_dir / R.VERSIONS_FILE).exists():
+        parts += [f"<pre>{_e((result_dir / R.VERSIONS_FILE).read_text())}</pre>"]
+    return "".join(parts)
+
+
+def ablation_sections(out_dir: Path) -> str:
+    """The HTML sections of an ablation folder."""
+    from aecnav_cli.bench.ablate import COLUMNS, _cells, ablation_rows
+
+    out_dir = Path(out_dir)
+    rows = ablation_rows(out_dir)
+    manifest = json.loads((out_dir / "ablation.json").read_text())
+    parts = ["<h2>Variants</h2>", _table(COLUMNS, [_cells(r) for r in rows]),
+             '<p class="note">SR, SPL, gate skip and dSR in %; dSR: paired bootstrap 95 % interval over the same episodes.</p>']
+    heat = out_dir / "heatmap.png"
+    if heat.exists():
+        parts += ["<h2>Grid</h2>", _img(heat.read_bytes(), "heatmap")]
+    elif manifest.get("grid") and len(manifest["grid"]["axes"]) == 2:
+        grid_png = plots.heatmap_png(rows, manifest["grid"])
+        parts += ["<h2>Grid</h2>", _img(grid_png, "heatmap")] if grid_png else []
+    parts.append(_img(plots.bars_png([r["variant"] for r in rows], {"SR": [100 * (r["sr"] or 0) for r in rows]},
+                                     "SR per variant", "%"), "SR per variant"))
+    base = rows[0]
+    parts += [f"<h2>Base run: {_e(base['variant'])}</h2>", run_sections(out_dir / base["folder"])]
+    return "".join(parts)
+
+
+def write_report(result_dir: Path) -> Path:
+    """Write ``DIR/report.html`` for a run or ablation folder; returns its path."""
+    result_dir = Path(result_dir)
+    if (result_dir / "ablation.json").exists():
+        body, title = ablation_sections(result_dir), f"AECNav ablation - {result_dir.name}"
+    elif (result_dir / R.EPISODES_FILE).exists() or (result_dir / R.CONFIG_FILE).exists():
+        body, title = run_sections(result_dir), f"AECNav run - {result_dir.name}"
+    else:
+        raise AecnavError(f"{result_dir}: not a results folder (no episodes.jsonl or ablation.json)")
+    path = result_dir / "report.html"
+    R.atomic_write_text(path, _page(title, body))
+    return path

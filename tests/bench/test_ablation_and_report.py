@@ -1,0 +1,162 @@
+"""Paired bootstrap, grid files, ablation tables and the offline report."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+
+import numpy as np
+import pytest
+
+from aecnav_cli.bench.ablate import expand, load_grid, run_ablation
+from aecnav_cli.bench.report import write_report
+from aecnav_cli.bench.stats import paired_bootstrap
+from aecnav_cli.errors import AecnavError
+
+from . import bench_fakes as F
+
+
+def test_paired_bootstrap_on_a_hand_made_example():
+    base = np.array([1, 0, 0, 1, 0, 1, 0, 0, 1, 0] * 4)
+    variant = base.copy()
+    variant[[1, 2, 4, 6]] = 1  # 4 of 40 episodes flip to success: +10 points
+    d = paired_bootstrap(base, variant, samples=4000, seed=3)
+    assert d.diff == pytest.approx(0.1) and d.n == 40
+    assert 0.0 <= d.lo < 0.1 < d.hi <= 0.2  # never below 0: no episode got worse
+    again = paired_bootstrap(base, variant, samples=4000, seed=3)
+    assert (again.lo, again.hi) == (d.lo, d.hi)  # seeded
+    same = paired_bootstrap(base, base, samples=500, seed=0)
+    assert (same.diff, same.lo, same.hi) == (0.0, 0.0, 0.0)
+
+
+def test_paired_bootstrap_refuses_unpaired_inputs():
+    with pytest.raises(ValueError, match="equal length"):
+        paired_bootstrap([1, 0], [1, 0, 1])
+
+
+GRID = """
+base: full
+bootstrap_samples: 500
+variants:
+  - {name: no gate, group: Table III, set: {nav.gate.enabled: false}}
+  - {name: short budget, group: budget, set: {nav.control.max_steps: 10}}
+grid:
+  name: Fig. 4
+  axes:
+    nav.explore.lambda_info: [0.0, 1.0]
+    nav.explore.lambda_dist: [0.5, 1.0]
+"""
+
+
+def test_grid_file_expands_base_variants_and_grid_cells(tmp_path):
+    path = tmp_path / "grid.yaml"
+    path.write_text(GRID)
+    rows = expand(load_grid(path))
+    assert [r.name for r in rows[:3]] == ["full", "no gate", "short budget"]
+    cells = [r.set for r in rows[3:]]
+    assert cells == [{"nav.explore.lambda_info": a, "nav.explore.lambda_dist": b} for a in (0.0, 1.0) for b in (0.5, 1.0)]
+    assert all(r.group == "Fig. 4" for r in rows[3:])
+
+
+@pytest.mark.parametrize("text, match", [
+    ("variants: [{name: a, sett: {}}]", "sett"),
+    ("variants: [{name: a}, {name: a}]", "unique"),
+    ("grid: {axes: {}}", "at least one axis"),
+    ("variants: [oops", "not valid YAML"),
+])
+def test_bad_grid_files_fail_in_one_line(tmp_path, text, match):
+    path = tmp_path / "grid.yaml"
+    path.write_text(text)
+    with pytest.raises(AecnavError, match=match) as info:
+        load_grid(path)
+    assert "\n" not in str(info.value)
+
+
+@pytest.fixture(scope="module")
+def ablation(tmp_path_factory):
+    out = tmp_path_factory.mktemp("abl")
+    grid = out / "grid.yaml"
+    grid.write_text(GRID)
+    seen = []
+    table = run_ablation(F.fake_config(max_steps=30), grid, episodes=6, out_dir=out / "result",
+                         progress=lambda name, d, t, r: seen.append(name),
+                         registry=F.fake_registry(), runner_factory=F.make_runner)
+    return out / "result", table, seen
+
+
+def test_ablation_runs_every_distinct_variant_once_on_the_same_episodes(ablation):
+    out, table, seen = ablation
+    manifest = json.loads((out / "ablation.json").read_text())
+    folders = [r["folder"] for r in manifest["rows"]]
+    # lambda_info=1, lambda_dist=1 is the base config: it shares the base's run
+    assert folders[-1] == folders[0] and len(set(folders)) == len(folders) - 1
+    for folder in set(folders):
+        ids = [json.loads(x)["episode_id"] for x in (out / folder / "episodes.jsonl").read_text().splitlines()]
+        assert sorted(ids) == [f"ep{i:03d}" for i in range(6)]
+    assert "no gate" in seen and "full" in seen
+
+
+def test_ablation_table_has_the_columns_and_the_paired_difference(ablation):
+    out, table, _ = ablation
+    text = table.read_text()
+    assert "| group | variant | n | SR | SPL | steps | s/episode | ms/step | gate skip % | dSR vs base [95% CI] |" in text
+    rows = {r["variant"]: r for r in csv.DictReader((out / "table.csv").open())}
+    assert rows["full"]["d_sr"] == ""  # the base has no difference to itself
+    short = rows["short budget"]
+    assert float(short["d_sr_lo"]) <= float(short["d_sr"]) <= float(short["d_sr_hi"])
+    base_eps = {json.loads(x)["episode_id"]: json.loads(x) for x in (out / rows["full"]["folder"] / "episodes.jsonl").read_text().splitlines()}
+    var_eps = {json.loads(x)["episode_id"]: json.loads(x) for x in (out / short["folder"] / "episodes.jsonl").read_text().splitlines()}
+    expect = np.mean([var_eps[k]["success"] - base_eps[k]["success"] for k in base_eps])
+    assert float(short["d_sr"]) == pytest.approx(expect)
+    assert max(int(float(json.loads(x)["steps"])) for x in (out / short["folder"] / "episodes.jsonl").read_text().splitlines()) <= 10
+
+
+def test_ablation_heatmap_is_written_for_a_two_axis_grid(ablation):
+    pytest.importorskip("matplotlib")
+    out, _, _ = ablation
+    assert (out / "heatmap.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_rerunning_an_ablation_resumes_instead_of_rerunning(ablation, tmp_path):
+    out, table, _ = ablation
+    grid = out.parent / "grid.yaml"
+    before = {p: p.stat().st_size for p in out.glob("runs/*/episodes.jsonl")}
+    seen = []
+    run_ablation(F.fake_config(max_steps=30), grid, episodes=6, out_dir=out, progress=lambda n, d, t, r: seen.append(r),
+                 registry=F.fake_registry(), runner_factory=F.make_runner)
+    assert all(r is None for r in seen)  # only the "already done" calls
+    assert {p: p.stat().st_size for p in out.glob("runs/*/episodes.jsonl")} == before
+
+
+def _offline(html: str) -> None:
+    assert not re.search(r"""(src|href)\s*=\s*["']?\s*(https?:)?//""", html, re.I), "the report must not load anything remote"
+
+
+def test_run_report_is_self_contained(tmp_path):
+    from aecnav_cli.bench.benchmark import run_benchmark
+
+    out = tmp_path / "run"
+    run_benchmark(F.fake_config(sim_fail_ids=["ep003"]), out, resume=False, registry=F.fake_registry(), runner_factory=F.make_runner)
+    html = write_report(out).read_text()
+    _offline(html)
+    for heading in ("Summary", "Per goal category", "Steps and path length", "Per-stage latency", "Failure causes", "Errors"):
+        assert f"<h2>{heading}</h2>" in html
+    assert "boom in ep003" in html
+    try:
+        import matplotlib  # noqa: F401
+        assert html.count('src="data:image/png;base64,') >= 4
+    except ImportError:
+        assert "tables only" in html
+
+
+def test_ablation_report_has_the_table_and_heatmap(ablation):
+    out, _, _ = ablation
+    html = write_report(out).read_text()
+    _offline(html)
+    assert "no gate" in html and "dSR vs base" in html and "Base run: full" in html
+
+
+def test_report_of_a_folder_that_is_no_run_fails_in_one_line(tmp_path):
+    with pytest.raises(AecnavError, match="not a results folder"):
+        write_report(tmp_path)
