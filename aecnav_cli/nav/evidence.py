@@ -14,8 +14,10 @@ at l = 0 that this observation updates at once. Then
     s~ = 0.5 + 0.5 (s - tau_det) / (1 - tau_det), clipped to [0.5, 1 - 1e-6]
 
 Choices the paper leaves open (docs/METHOD.md section 3):
-- distance instance -> cluster: from the instance's centroid to the cluster's nearest point (3D), so
-  a partial view of a large object still joins it while a neighbouring object's centroid stays apart;
+- distance instance <-> cluster: the larger of (instance centroid -> nearest cluster point) and
+  (cluster centroid -> nearest instance point), 3D. Each centre must lie near the other's points, so a
+  partial view of a large object still joins it, while a chair standing next to a sofa does not (the
+  sofa's centre is far from every chair point, though the chair's centre is close to the sofa);
 - rho_k: share of the instance's points that have a cluster point within ``rho_radius`` (1 for a new cluster);
 - v_k: share of the cluster's points that project into the image, lie in the depth range and are not
   more than ``occlusion_margin`` behind the measured depth; a pixel without valid depth does not count
@@ -280,12 +282,18 @@ class Evidence:
     def _associate(self, pts: np.ndarray) -> tuple[Cluster, float]:
         """The cluster ``pts`` joins (fused in) and rho_k; a new cluster with rho = 1 if none is near."""
         centroid = pts.mean(axis=0)
+        own_tree = None
         best, best_d = None, self.cfg.r_assoc
         for c in self.clusters:
-            lo, hi = c.points_w.min(axis=0), c.points_w.max(axis=0)  # cheap box test before the tree
+            lo, hi = c.points_w.min(axis=0), c.points_w.max(axis=0)  # cheap box test before the trees
             if np.linalg.norm(np.maximum(0.0, np.maximum(lo - centroid, centroid - hi))) >= best_d:
                 continue
-            d, _ = c.tree.query(centroid)
+            d_in, _ = c.tree.query(centroid)
+            if d_in >= best_d:
+                continue
+            own_tree = own_tree or cKDTree(pts)
+            d_out, _ = own_tree.query(c.centroid)
+            d = max(d_in, d_out)
             if d < best_d:
                 best, best_d = c, d
         if best is None:

@@ -173,3 +173,23 @@ def test_cluster_points_are_capped():
     obs, ids = frame([CHAIR], pose(0.0, 0.0))
     ev.update([det(ids, 1, 0.70, 0.45)], obs, True)
     assert len(ev.clusters[0].points_w) == 50
+
+
+def test_a_chair_next_to_a_sofa_stays_a_cluster_of_its_own():
+    sofa = ((2.8, 0.45, 0.0), (3.7, 2.45, 0.8))  # 0.2 m gap to the chair, its centre 1.5 m away
+    obs, ids = frame([CHAIR, sofa], pose(0.0, 0.0, yaw_rad=0.25))
+    ev = Evidence(EvidenceConfig())
+    ev.update([det(ids, 2, 0.50, 0.80, "sofa")], obs, True)
+    ev.update([det(ids, 1, 0.70, 0.45)], obs, True)
+    assert len(ev.clusters) == 2
+    assert ev.clusters[1].belief == pytest.approx(GOAL)
+
+
+def test_a_partial_view_of_a_large_object_joins_its_cluster():
+    bed = ((2.5, -1.0, 0.0), (4.5, 1.0, 0.6))
+    near_half = frame([bed], pose(0.0, 0.0, yaw_rad=0.0))
+    left_part = frame([bed], pose(1.0, 2.5, yaw_rad=-0.9))
+    ev = Evidence(EvidenceConfig(use_miss=False))
+    for obs, ids in (near_half, left_part):
+        ev.update([det(ids, 1, 0.70, 0.45)], obs, True)
+    assert len(ev.clusters) == 1 and ev.clusters[0].n_obs == 2
