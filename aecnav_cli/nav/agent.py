@@ -97,8 +97,11 @@ class Agent:
         if stop:
             action, self.last_reason = Action.STOP, f"target reached (cluster {target.id})"
         else:
+            stuck_before = getattr(self.controller, "stuck_count", 0)
             with t.stage("planning"):
                 action, goal_xy, frontier_xy = self._navigate(target, xy, yaw)
+            if getattr(self.controller, "stuck_count", 0) > stuck_before:
+                self.last_reason += " (stuck: recovering)"
         t.end_step()
         self.steps += 1
         self._record(action, features, gate_open, len(detections), goal_xy, frontier_xy)
@@ -108,7 +111,7 @@ class Agent:
         """The goal point and the action toward it: the committed cluster, else the best frontier."""
         if self.controller.spinning():
             self.last_reason = "initial spin"
-            return self.controller.toward(xy, self.maps, xy, yaw), None, None
+            return self.controller.toward(None, self.maps, xy, yaw), None, None
         if target is not None:
             goal_xy = target.nearest_point_xy(xy)
             action = self.controller.toward(goal_xy, self.maps, xy, yaw)
@@ -125,7 +128,7 @@ class Agent:
             goal_xy = self.maps.cell_to_world(frontier.target_cell)
             action = self.controller.toward(goal_xy, self.maps, xy, yaw)
             if not self.controller.blocked:
-                self.last_reason = "explore"
+                self.last_reason = "explore" + (" (target unreachable)" if target is not None else "")
                 return action, goal_xy, goal_xy
             self.explorer.exclude(frontier.target_cell)
         self.last_reason = "explore (frontiers unreachable)"

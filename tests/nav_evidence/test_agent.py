@@ -137,5 +137,5 @@ def test_unreachable_committed_cluster_sends_the_agent_exploring():
     for _ in range(3):
         action = agent.step(obs)
     assert agent.evidence.committed() is not None
-    assert action == Action.MOVE_FORWARD and agent.last_reason == "explore"
+    assert action == Action.MOVE_FORWARD and agent.last_reason == "explore (target unreachable)"
     assert agent.snapshot()["frontier_target_xy"] is not None
