@@ -8,6 +8,7 @@ A frames file is an ``.npz`` with:
     rgb          optional (N, H, W, 3) uint8
     scene_score  optional (N,) float, the encoder's scene score per frame (0 when absent)
     depth_min, depth_max  optional scalars, the sensor range in metres (0.5 and 5.0 when absent)
+    camera_height optional scalar, the camera's height over the floor in metres (0.88 when absent)
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import os
 import tempfile
 from pathlib import Path
 
+import numba as nb
 import numpy as np
 
 from aecnav_cli.kinds import CameraIntrinsics
@@ -65,17 +67,22 @@ def load_frames(path: str | os.PathLike) -> dict:
             raise ValueError(f"frames file {path}: scene_score must be ({n},), got {score.shape}")
     dmin = float(z["depth_min"]) if "depth_min" in z.files else 0.5
     dmax = float(z["depth_max"]) if "depth_max" in z.files else 5.0
+    if not (0 <= dmin < dmax):
+        raise ValueError(f"frames file {path}: need 0 <= depth_min < depth_max, got {dmin}, {dmax}")
+    cam_h = float(z["camera_height"]) if "camera_height" in z.files else 0.88
     camera = CameraIntrinsics(w, h, intr["fx"], intr["fy"], intr["cx"], intr["cy"], dmin, dmax)
-    return {"depth": depth, "pose": pose, "camera": camera, "scene_score": score, "rgb": rgb}
+    return {"depth": depth, "pose": pose, "camera": camera, "scene_score": score, "rgb": rgb, "camera_height": cam_h}
 
 
-def save_frames(path: str | os.PathLike, depth, pose, camera: CameraIntrinsics, scene_score=None, rgb=None) -> None:
+def save_frames(
+    path: str | os.PathLike, depth, pose, camera: CameraIntrinsics, scene_score=None, rgb=None, camera_height: float = 0.88
+) -> None:
     """Write a frames file atomically (a temporary file, then os.replace)."""
     path = Path(path)
     arrays = dict(
         depth=np.asarray(depth, np.float32), pose=np.asarray(pose, np.float64),
         fx=camera.fx, fy=camera.fy, cx=camera.cx, cy=camera.cy,
-        depth_min=camera.depth_min_m, depth_max=camera.depth_max_m,
+        depth_min=camera.depth_min_m, depth_max=camera.depth_max_m, camera_height=camera_height,
     )
     if scene_score is not None:
         arrays["scene_score"] = np.asarray(scene_score, np.float64)
@@ -114,27 +121,46 @@ def render_depth(boxes: np.ndarray, camera: CameraIntrinsics, pose: np.ndarray, 
     boxes: (B, 6) float (xmin, xmax, ymin, ymax, zmin, zmax) metres; pose: (4, 4) world-from-camera.
     Returns (H, W) float32 metres, 0 outside [depth_min, depth_max].
     """
-    v, u = np.mgrid[0 : camera.height, 0 : camera.width]
-    d_cam = np.stack([(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, np.ones(u.shape)], -1)
-    # with d_cam's z = 1 the ray parameter t is the planar depth
-    d = (d_cam.reshape(-1, 3) @ pose[:3, :3].T).astype(np.float64)
-    o = pose[:3, 3]
-    t_best = np.full(d.shape[0], np.inf)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for plane_z in (0.0, ceiling_m):
-            t = (plane_z - o[2]) / d[:, 2]
-            t_best = np.where((t > 0) & (t < t_best), t, t_best)
-        inv = 1.0 / d
-        for b in np.asarray(boxes, np.float64):
-            lo = (b[[0, 2, 4]] - o) * inv
-            hi = (b[[1, 3, 5]] - o) * inv
-            tmin = np.nanmax(np.minimum(lo, hi), axis=1)
-            tmax = np.nanmin(np.maximum(lo, hi), axis=1)
-            hit = (tmax >= tmin) & (tmin > 0) & (tmin < t_best)
-            t_best = np.where(hit, tmin, t_best)
-    depth = t_best.reshape(camera.height, camera.width).astype(np.float32)
-    depth[~np.isfinite(depth) | (depth < camera.depth_min_m) | (depth > camera.depth_max_m)] = 0.0
+    depth = _render(
+        np.asarray(boxes, np.float64).reshape(-1, 6), np.asarray(pose, np.float64), camera.width, camera.height,
+        camera.fx, camera.fy, camera.cx, camera.cy, float(ceiling_m),
+    )
+    depth[(depth < camera.depth_min_m) | (depth > camera.depth_max_m)] = 0.0
     return depth
+
+
+@nb.njit(cache=True, nogil=True)
+def _render(boxes, pose, width, height, fx, fy, cx, cy, ceiling_m):
+    """Ray-box slab tests per pixel; with the camera ray's z = 1 the ray parameter is planar depth."""
+    out = np.zeros((height, width), np.float32)
+    o = pose[:3, 3]
+    for v in range(height):
+        for u in range(width):
+            dc0, dc1 = (u - cx) / fx, (v - cy) / fy
+            d = np.empty(3)
+            for i in range(3):
+                d[i] = pose[i, 0] * dc0 + pose[i, 1] * dc1 + pose[i, 2]
+            best = np.inf
+            if d[2] != 0.0:
+                for pz in (0.0, ceiling_m):
+                    t = (pz - o[2]) / d[2]
+                    if 0.0 < t < best:
+                        best = t
+            for b in range(boxes.shape[0]):
+                tmin, tmax = -np.inf, np.inf
+                for i in range(3):
+                    lo, hi = boxes[b, 2 * i], boxes[b, 2 * i + 1]
+                    if d[i] == 0.0:
+                        if o[i] < lo or o[i] > hi:
+                            tmin = np.inf
+                        continue
+                    t1, t2 = (lo - o[i]) / d[i], (hi - o[i]) / d[i]
+                    tmin = max(tmin, min(t1, t2))
+                    tmax = min(tmax, max(t1, t2))
+                if tmax >= tmin and 0.0 < tmin < best:
+                    best = tmin
+            out[v, u] = best if np.isfinite(best) else 0.0
+    return out
 
 
 def box_house() -> np.ndarray:
@@ -181,4 +207,4 @@ def synthetic_walk(n_frames: int, width: int = 640, height: int = 480, hfov_deg:
     depth = np.stack([render_depth(boxes, camera, p) for p in poses])
     fwd_x = poses[:, 0, 2]
     score = 0.15 + 0.1 * np.clip(fwd_x, 0, 1) + 0.01 * rng.standard_normal(len(poses))
-    return {"depth": depth, "pose": poses, "camera": camera, "scene_score": score, "rgb": None}
+    return {"depth": depth, "pose": poses, "camera": camera, "scene_score": score, "rgb": None, "camera_height": 0.88}

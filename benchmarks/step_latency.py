@@ -1,0 +1,143 @@
+"""Per-step latency of the AECNav map, evidence and planning stages on a replayed frames file.
+
+Usage:
+    python benchmarks/step_latency.py FRAMES.npz
+    python benchmarks/step_latency.py --synthetic 200 [--save walk.npz]
+
+The frames file is an ``.npz`` with
+    depth        (N, H, W) float32, planar depth in metres, 0 = invalid
+    pose         (N, 4, 4) float, world-from-camera; camera OpenCV axes (x right, y down,
+                 z forward); world z up, the floor at camera z minus MapConfig.camera_height
+    fx, fy, cx, cy  scalars, pinhole intrinsics in pixels
+    rgb          optional (N, H, W, 3) uint8
+    scene_score  optional (N,) float (0 when absent)
+    depth_min, depth_max  optional scalars, metres (0.5 and 5.0 when absent)
+    camera_height optional scalar, metres over the floor (0.88 when absent)
+(`aecnav_cli.nav._grid_frames.load_frames` reads and validates it.) ``--synthetic N`` renders a
+camera walking through a made-up box house instead (a 12 x 30 deg spin, then 0.25 m steps).
+
+Stages, each timed per frame with perf_counter:
+    mapping   TopDownMaps.integrate
+    evidence  Evidence.update with no detections (gate closed: the miss path)
+    planning  Explorer.best_frontier + Controller.toward (toward the chosen frontier)
+The camera follows the recorded poses, not the controller. Prints a table, then one JSON line:
+``{"frames", "stages": {name: {"median_ms", "p95_ms"}}, "total_median_ms", "total_p95_ms", ...}``
+with total = evidence + mapping + planning per frame. The first ``--warmup`` frames (default 3;
+they include numba's compile or cache load) are left out of the statistics.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+
+def _percentiles(ms: np.ndarray) -> dict:
+    return {"median_ms": round(float(np.median(ms)), 3), "p95_ms": round(float(np.percentile(ms, 95)), 3)}
+
+
+def run(frames: dict, size_cells: int = 1000, warmup: int = 3) -> dict:
+    """Replay ``frames`` (the dict of load_frames) and return the JSON summary."""
+    from aecnav_cli.kinds import Observation
+    from aecnav_cli.nav.control import Controller
+    from aecnav_cli.nav.explore import Explorer
+    from aecnav_cli.nav.maps import TopDownMaps
+    from aecnav_cli.nav.params import ControlConfig, EvidenceConfig, ExploreConfig, MapConfig
+
+    map_cfg = MapConfig(size_cells=size_cells, camera_height=float(frames.get("camera_height", MapConfig().camera_height)))
+    maps, explorer = TopDownMaps(map_cfg), Explorer(ExploreConfig(), map_cfg)
+    controller = Controller(ControlConfig(initial_spin=False), map_cfg)
+    note = None
+    try:
+        from aecnav_cli.nav.evidence import Evidence
+
+        evidence = Evidence(EvidenceConfig())
+        evidence.reset()
+    except ImportError as e:
+        evidence, note = None, f"evidence not timed (aecnav_cli.nav.evidence unavailable: {e})"
+    cam = frames["camera"]
+    n = frames["depth"].shape[0]
+    rgb0 = np.zeros((cam.height, cam.width, 3), np.uint8)
+    times = {"evidence": [], "mapping": [], "planning": []}
+    n_frontiers = []
+    for i in range(n):
+        pose = frames["pose"][i]
+        obs = Observation(
+            rgb=frames["rgb"][i] if frames.get("rgb") is not None else rgb0,
+            depth_m=frames["depth"][i], camera=cam, pose_world_from_cam=pose, stamp_s=float(i),
+        )
+        xy, yaw = obs.position_xy, obs.yaw_rad
+        t0 = time.perf_counter()
+        if evidence is not None:
+            evidence.update([], obs, gate_open=False)
+        t1 = time.perf_counter()
+        maps.integrate(obs.depth_m, cam, pose, float(frames["scene_score"][i]))
+        t2 = time.perf_counter()
+        f = explorer.best_frontier(maps, xy, yaw)
+        controller.toward(None if f is None else maps.cell_to_world(f.target_cell), maps, xy, yaw)
+        t3 = time.perf_counter()
+        times["evidence"].append(t1 - t0)
+        times["mapping"].append(t2 - t1)
+        times["planning"].append(t3 - t2)
+        n_frontiers.append(len(explorer.frontiers))
+    keep = slice(min(warmup, n - 1), n)
+    ms = {k: np.asarray(v)[keep] * 1e3 for k, v in times.items()}
+    total = ms["evidence"] + ms["mapping"] + ms["planning"]
+    out = {
+        "frames": int(n),
+        "stages": {k: _percentiles(v) for k, v in ms.items()},
+        "total_median_ms": round(float(np.median(total)), 3),
+        "total_p95_ms": round(float(np.percentile(total, 95)), 3),
+        "image": [int(cam.height), int(cam.width)],
+        "size_cells": int(size_cells),
+        "mean_frontiers": round(float(np.mean(n_frontiers)), 2),
+    }
+    if note:
+        out["note"] = note
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("frames", nargs="?", help="a frames .npz (format in this script's docstring)")
+    ap.add_argument("--synthetic", type=int, metavar="N", help="render N frames of a synthetic box-house walk instead")
+    ap.add_argument("--save", help="with --synthetic: also write the rendered frames file here")
+    ap.add_argument("--size-cells", type=int, default=1000, help="grid side in cells (default 1000)")
+    ap.add_argument("--warmup", type=int, default=3, help="leading frames left out of the statistics")
+    args = ap.parse_args(argv)
+    sys.path.insert(0, ".")
+    from aecnav_cli.nav._grid_frames import load_frames, save_frames, synthetic_walk
+
+    try:
+        if args.synthetic:
+            if args.synthetic < 1:
+                raise ValueError("--synthetic needs N >= 1 frames")
+            frames = synthetic_walk(args.synthetic)
+            if args.save:
+                save_frames(args.save, frames["depth"], frames["pose"], frames["camera"], frames["scene_score"],
+                            camera_height=frames["camera_height"])
+        elif args.frames:
+            frames = load_frames(args.frames)
+        else:
+            raise ValueError("give a frames file or --synthetic N")
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    out = run(frames, size_cells=args.size_cells, warmup=args.warmup)
+    print(f"{'stage':<10} {'median ms':>10} {'p95 ms':>10}   ({out['frames']} frames, {out['image'][1]}x{out['image'][0]}, "
+          f"{out['size_cells']}^2 cells)")
+    for k, v in out["stages"].items():
+        print(f"{k:<10} {v['median_ms']:>10.2f} {v['p95_ms']:>10.2f}")
+    print(f"{'total':<10} {out['total_median_ms']:>10.2f} {out['total_p95_ms']:>10.2f}")
+    if "note" in out:
+        print(f"note: {out['note']}")
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""Hand-made grids and box rooms for the map, explorer and controller tests."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from aecnav_cli.kinds import Action, CameraIntrinsics
+from aecnav_cli.nav._grid_frames import pose_from_xy_yaw, render_depth
+from aecnav_cli.nav.maps import TopDownMaps
+from aecnav_cli.nav.params import MapConfig
+
+CAMERA = CameraIntrinsics.from_hfov(160, 120, 79.0)
+"""A small camera keeps the tests fast; the maps do not depend on the resolution."""
+
+
+def box_room(half_x: float, half_y: float, t: float = 0.1, height: float = 2.6) -> np.ndarray:
+    """(4, 6) boxes: the walls of a room whose inner faces are at |x| = half_x, |y| = half_y."""
+    return np.array([
+        (-half_x - t, half_x + t, -half_y - t, -half_y, 0, height),
+        (-half_x - t, half_x + t, half_y, half_y + t, 0, height),
+        (-half_x - t, -half_x, -half_y, half_y, 0, height),
+        (half_x, half_x + t, -half_y, half_y, 0, height),
+    ])
+
+
+def spin_frames(boxes: np.ndarray, x: float, y: float, n: int = 12, yaw0: float = 0.0, camera=CAMERA):
+    """(depth, pose) pairs of a camera turning in place in n equal steps."""
+    out = []
+    for k in range(n):
+        T = pose_from_xy_yaw(x, y, yaw0 + 2 * math.pi * k / n)
+        out.append((render_depth(boxes, camera, T), T))
+    return out
+
+
+def mapped(boxes: np.ndarray, frames, size_cells: int = 200, full_window: bool = False, camera=CAMERA) -> TopDownMaps:
+    """TopDownMaps of a small grid (size_cells x 0.05 m) after integrating ``frames``."""
+    maps = TopDownMaps(MapConfig(size_cells=size_cells))
+    maps._full_window = full_window
+    for depth, T in frames:
+        maps.integrate(depth, camera, T, 0.3)
+    return maps
+
+
+def hand_maps(explored: np.ndarray, obstacles: np.ndarray) -> TopDownMaps:
+    """TopDownMaps with hand-set explored / obstacle grids (square, any size) and its navigable map."""
+    maps = TopDownMaps(MapConfig(size_cells=explored.shape[0]))
+    maps.explored[:] = explored | obstacles
+    maps.obstacles[:] = obstacles
+    maps.navigable[:] = maps.recompute_navigable()
+    n = explored.shape[0]
+    maps.bounds = (0, n, 0, n)
+    maps.frames = 1
+    return maps
+
+
+def step(xy: np.ndarray, yaw: float, action: Action, forward_m: float = 0.25, turn_deg: float = 30.0):
+    """Ideal kinematics of one discrete action: the new (xy, yaw)."""
+    if action == Action.TURN_LEFT:
+        return xy, yaw + math.radians(turn_deg)
+    if action == Action.TURN_RIGHT:
+        return xy, yaw - math.radians(turn_deg)
+    if action == Action.MOVE_FORWARD:
+        return xy + forward_m * np.array([math.cos(yaw), math.sin(yaw)]), yaw
+    return xy, yaw
