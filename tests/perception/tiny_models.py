@@ -83,3 +83,30 @@ def tiny_siglip(seed: int = 0, image_size: int = 32, patch_size: int = 8):
     )
     torch.manual_seed(seed)
     return SiglipModel(cfg).eval()
+
+
+def tiny_blip2_retrieval(seed: int = 0):
+    """transformers Blip2ForImageTextRetrieval: 30 px images, width 32, 4 query tokens, 16-d ITC space."""
+    torch = pytest.importorskip("torch")
+    pytest.importorskip("transformers")
+    from transformers import Blip2Config, Blip2ForImageTextRetrieval
+
+    cfg = Blip2Config(
+        vision_config=dict(image_size=30, patch_size=2, hidden_size=32, num_hidden_layers=2, num_attention_heads=4,
+                           intermediate_size=37),
+        qformer_config=dict(vocab_size=len(WORDS), hidden_size=32, num_hidden_layers=2, num_attention_heads=4,
+                            intermediate_size=37, encoder_hidden_size=32, max_position_embeddings=64,
+                            use_qformer_text_input=True),  # as in Salesforce/blip2-itm-vit-g
+        num_query_tokens=4,
+        image_text_hidden_size=16,
+    )
+    torch.manual_seed(seed)
+    model = Blip2ForImageTextRetrieval(cfg).eval()
+    with torch.no_grad():
+        # post_init zeroes the query tokens and makes the toy ViT's output almost image-independent;
+        # wider random weights give image-dependent embeddings, which the tests need.
+        model.query_tokens.normal_()
+        for name, p in model.vision_model.named_parameters():
+            if p.ndim > 1 or "embedding" in name:
+                p.normal_(0.0, 0.3)
+    return model
