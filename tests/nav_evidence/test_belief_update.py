@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from aecnav_cli.kinds import Detection
 from aecnav_cli.nav.evidence import Evidence, backproject_mask, visible_fraction, voxel_downsample
 from aecnav_cli.nav.params import EvidenceConfig
 
@@ -193,3 +194,25 @@ def test_a_partial_view_of_a_large_object_joins_its_cluster():
     for obs, ids in (near_half, left_part):
         ev.update([det(ids, 1, 0.70, 0.45)], obs, True)
     assert len(ev.clusters) == 1 and ev.clusters[0].n_obs == 2
+
+
+def test_mask_bleeding_onto_the_wall_behind_is_removed_as_outliers():
+    wall = ((4.5, -3.0, -2.0), (4.6, 3.0, 3.0))
+    obs, ids = frame([CHAIR, wall], pose(0.0, 0.0))
+    chair = ids == 1
+    bleed = np.zeros_like(chair)
+    rows, cols = np.nonzero(chair)
+    bleed[rows.min() : rows.max() + 1, cols.max() + 1 : cols.max() + 6] = True  # 5 px of wall beside it
+    assert np.allclose(obs.depth_m[bleed], 4.5)
+    ev = Evidence(EvidenceConfig())
+    pts = ev.instance_points(Detection(chair | bleed, 0.7, 0.45), obs)
+    assert pts[:, 0].max() < 3.0  # no wall points (x = 4.5) survive
+
+
+def test_thin_masks_fall_back_to_full_resolution():
+    obs, ids = frame([CHAIR], pose(0.0, 0.0))
+    thin = np.zeros_like(ids, dtype=bool)
+    rows, cols = np.nonzero(ids == 1)
+    thin[rows.min() : rows.max() + 1, cols.min() + 1] = True  # one pixel column, off the stride grid
+    pts = backproject_mask(thin, obs.depth_m, obs.camera, obs.pose_world_from_cam, stride=4)
+    assert len(pts) == thin.sum()
