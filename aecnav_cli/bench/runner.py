@@ -9,12 +9,12 @@ Failure causes, decided once the episode ended, first match wins:
 
 1. ``None``: the world scored a success.
 2. ``error``: the episode raised (the result carries ``error`` and ``traceback``).
-3. ``stopped_at_distractor``: the agent called STOP away from every goal instance (the world's
+3. ``no_frontiers``: the agent's last reason says there was no frontier left (the AECNav agent then
+   calls STOP: exploration ran out before the target was committed to).
+4. ``stopped_at_distractor``: the agent called STOP away from every goal instance (the world's
    ``stopped_near_category``, when it reports one, names what it stopped at).
-4. ``stuck``: the budget ran out and the agent's last reason says it is stuck.
-5. ``no_frontiers``: the budget ran out and the agent's last reason says there was no frontier left.
-   (Then ``stuck`` again: the agent moved less than ``STUCK_DISPLACEMENT_M`` over its last
-   ``STUCK_WINDOW_STEPS`` steps.)
+5. ``stuck``: the budget ran out and the agent's last reason says it is stuck, or it moved less than
+   ``STUCK_DISPLACEMENT_M`` over its last ``STUCK_WINDOW_STEPS`` steps.
 6. ``never_saw_target``: the budget ran out and no frame ever showed at least
    ``MIN_TARGET_FRACTION`` of its pixels on a goal instance (ground truth, for metrics only).
 7. ``saw_but_did_not_stop``: the target was seen but no cluster was ever committed to.
@@ -314,13 +314,13 @@ def failure_cause(
     """The failure cause of a finished episode, by the rule in this module's docstring."""
     if success:
         return None
-    if stopped:
-        return "stopped_at_distractor"
     reason = last_reason.lower()
-    if "stuck" in reason:
-        return "stuck"
     if "frontier" in reason and ("no " in reason or "none" in reason or "no_" in reason):
         return "no_frontiers"
+    if stopped:
+        return "stopped_at_distractor"
+    if "stuck" in reason:
+        return "stuck"
     if len(positions) >= STUCK_WINDOW_STEPS:
         moved = np.linalg.norm(np.asarray(positions[-STUCK_WINDOW_STEPS:]) - positions[-1], axis=1).max()
         if moved < STUCK_DISPLACEMENT_M:
