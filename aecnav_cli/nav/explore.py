@@ -27,6 +27,8 @@ REACHED_RADIUS_M = 0.3
 """An agent this close to the chosen target while the frontier persists blacklists that target."""
 BLACKLIST_RADIUS_M = 0.5
 """Frontiers whose target cell lies this close to a blacklisted point are skipped."""
+NEAR_TARGET_M = 0.5
+"""A segment with no reachable cell is driven to the reachable cell nearest its centre within this."""
 START_SEARCH_M = 0.6
 """When the agent's own cell is not navigable, plans start from the nearest navigable cell this close."""
 END_LOOK_RADIUS_M = 1.5
@@ -170,16 +172,21 @@ class Explorer:
         order = np.argsort(lab, kind="stable")
         fr, fc, lab = fr[order], fc[order], lab[order]
         splits = np.flatnonzero(np.diff(lab)) + 1
+        reached = dist >= 0
+        near_k = int(round(NEAR_TARGET_M / cs))
         cands = []
         for rr, cc in zip(np.split(fr, splits), np.split(fc, splits)):
-            d = dist[rr, cc]
-            ok = d >= 0
-            if not ok.any():
-                continue  # unreachable segment
-            rr_ok, cc_ok = rr[ok], cc[ok]
+            ok = reached[rr, cc]
             cen = np.array([rr.mean(), cc.mean()])
-            i = int(np.argmin((rr_ok - cen[0]) ** 2 + (cc_ok - cen[1]) ** 2))
-            tgt = np.array([rr_ok[i], cc_ok[i]])
+            if ok.any():
+                rr_ok, cc_ok = rr[ok], cc[ok]
+                i = int(np.argmin((rr_ok - cen[0]) ** 2 + (cc_ok - cen[1]) ** 2))
+                tgt = np.array([rr_ok[i], cc_ok[i]])
+            else:  # e.g. a frontier hugging a wall: look at it from the nearest reachable cell
+                i = int(np.argmin((rr - cen[0]) ** 2 + (cc - cen[1]) ** 2))
+                tgt = nearest_true(reached, np.array([rr[i], cc[i]]), near_k)
+                if tgt is None or np.hypot(*(tgt - (rr[i], cc[i]))) > near_k:
+                    continue  # unreachable segment
             tgt_g = tgt + (r0, c0)
             if any(np.hypot(*(tgt_g - p)) * cs < BLACKLIST_RADIUS_M for p in self.blacklist):
                 continue
