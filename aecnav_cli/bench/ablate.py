@@ -175,7 +175,9 @@ def ablation_rows(out_dir: Path) -> list[dict[str, Any]]:
                 for r in manifest["rows"]}
     base = episodes[manifest["rows"][0]["folder"]]
     rows = []
+    first_of: dict[str, str] = {}
     for i, row in enumerate(manifest["rows"]):
+        same_as = first_of.setdefault(row["folder"], row["name"])
         eps = episodes[row["folder"]]
         s = summarize_records(list(eps.values()))
         shared = sorted(set(base) & set(eps))
@@ -184,6 +186,7 @@ def ablation_rows(out_dir: Path) -> list[dict[str, Any]]:
             "n": s["n_episodes"], "errors": s["n_errors"], "sr": s["sr"], "spl": s["spl"], "steps": s["mean_steps"],
             "s_per_episode": s["s_per_episode"], "ms_per_step": s["ms_per_step"], "gate_skip_rate": s["gate_skip_rate"],
             "d_sr": None, "d_sr_lo": None, "d_sr_hi": None,
+            "same_run_as": None if same_as == row["name"] else same_as,
         }
         if i > 0 and shared:
             d = paired_bootstrap([float(bool(base[k].get("success"))) for k in shared],
@@ -210,7 +213,8 @@ COLUMNS = ("group", "variant", "n", "SR", "SPL", "steps", "s/episode", "ms/step"
 def _cells(r: dict[str, Any]) -> list[str]:
     d = "-" if r["d_sr"] is None else f"{_p(r['d_sr'], True)} [{_p(r['d_sr_lo'], True)}, {_p(r['d_sr_hi'], True)}]"
     n = f"{r['n']}" + (f" ({r['errors']} err)" if r["errors"] else "")
-    return [r["group"], r["variant"], n, _p(r["sr"]), _p(r["spl"]), _n(r["steps"], "{:.1f}"),
+    name = r["variant"] + (f" (= {r['same_run_as']})" if r.get("same_run_as") else "")
+    return [r["group"], name, n, _p(r["sr"]), _p(r["spl"]), _n(r["steps"], "{:.1f}"),
             _n(r["s_per_episode"], "{:.2f}"), _n(r["ms_per_step"], "{:.1f}"), _p(r["gate_skip_rate"]), d]
 
 
@@ -231,7 +235,7 @@ def write_tables(out_dir: Path) -> Path:
     R.atomic_write_text(out_dir / "table.md", f"# Ablation: {manifest['grid_file']}\n\n" + table_markdown(rows) + "\n" + note)
     buf = io.StringIO()
     fields = ["group", "variant", "n", "errors", "sr", "spl", "steps", "s_per_episode", "ms_per_step",
-              "gate_skip_rate", "d_sr", "d_sr_lo", "d_sr_hi", "folder"]
+              "gate_skip_rate", "d_sr", "d_sr_lo", "d_sr_hi", "folder", "same_run_as"]
     writer = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
     writer.writerows(rows)
