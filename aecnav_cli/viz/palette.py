@@ -1,0 +1,47 @@
+"""Colours (RGB), colormaps and text drawing shared by the frame panels."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+BACKGROUND = (18, 18, 22)
+UNKNOWN = (52, 52, 60)
+EXPLORED = (92, 92, 100)
+OBSTACLE = (232, 232, 232)
+VALUE_CMAP = cv2.COLORMAP_INFERNO
+PATCH_CMAP = cv2.COLORMAP_JET
+RAY = (150, 150, 210)
+FRONTIER_PATH = (120, 190, 255)
+UTILITY_LOW = (60, 70, 190)
+UTILITY_HIGH = (0, 255, 255)
+"""Frontier cells are coloured from UTILITY_LOW (lowest utility of the step) to UTILITY_HIGH (highest)."""
+PLAN_PATH = (255, 255, 255)
+CHOSEN = (255, 255, 255)
+COMMITTED = (255, 255, 255)
+GOAL_TRUTH = (255, 0, 255)
+TRAJECTORY = (255, 150, 40)
+START = (40, 110, 255)
+START_RADIUS_PX = 5
+AGENT = (255, 255, 255)
+TEXT = (235, 235, 235)
+DIM = (150, 150, 150)
+STATUS = {"goal": (0, 220, 70), "rejected": (235, 45, 45), "undecided": (245, 215, 0), "unassigned": (200, 200, 200)}
+"""Cluster belief -> colour: goal green, confuser/rejected red, undecided yellow; a detection no cluster took: grey."""
+GATE_OPEN = (0, 150, 60)
+GATE_CLOSED = (150, 40, 40)
+RAYS_PER_VIEWPOINT = 7
+FONT = cv2.FONT_HERSHEY_SIMPLEX
+
+
+def text(img: np.ndarray, s: str, org: tuple[int, int], colour: tuple[int, int, int], scale: float = 0.45) -> None:
+    """Outlined text (readable on any background), baseline-left at ``org``, in place."""
+    org = (int(org[0]), int(org[1]))
+    cv2.putText(img, s, org, FONT, scale, (0, 0, 0), 2, cv2.LINE_AA)
+    cv2.putText(img, s, org, FONT, scale, colour, 1, cv2.LINE_AA)
+
+
+def utility_colour(level: float) -> tuple[int, int, int]:
+    """Frontier colour for a utility normalised to [0, 1]."""
+    t = min(max(float(level), 0.0), 1.0)
+    return tuple(int(round(a + (b - a) * t)) for a, b in zip(UTILITY_LOW, UTILITY_HIGH))
