@@ -1,0 +1,46 @@
+"""Detector ``yolo-mobilesam``: VLFM's detection stack, the paper's baseline perception.
+
+YOLOv7 boxes for COCO classes (code and weights from the user's own YOLOv7 checkout: GPL-3.0, not
+on PyPI), GroundingDINO (transformers) for every other prompt, then one MobileSAM ``vit_t`` mask
+per box. With the ``blip2`` encoder this is "w/o evidence-gated perception" (Tables III and IV).
+Extra: ``pip install 'aecnav[baselines]'`` plus ``mobile_sam`` (MobileSAM, Apache-2.0).
+"""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from aecnav_cli.hookspecs import hookimpl
+
+
+class YoloMobileSamSettings(BaseModel):
+    """Settings of the ``yolo-mobilesam`` detector (defaults: VLFM's)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    device: str = Field("auto", description="torch device: auto (cuda when available, else cpu), cpu, cuda, ...")
+    yolov7_dir: str = Field("", description="path of a WongKinYiu/yolov7 checkout (GPL-3.0); empty: GroundingDINO handles COCO classes too")
+    yolov7_weights: str = Field("", description="YOLOv7 checkpoint, e.g. <yolov7_dir>/yolov7-e6e.pt (VLFM's); empty: <yolov7_dir>/yolov7-e6e.pt")
+    yolov7_image_size: int = Field(640, description="YOLOv7 inference size, pixels")
+    yolo_conf_threshold: float = Field(0.25, description="YOLOv7 NMS confidence threshold")
+    yolo_iou_threshold: float = Field(0.45, description="YOLOv7 NMS IoU threshold")
+    coco_threshold: float = Field(0.8, description="keep YOLOv7 boxes of a prompt at or above this confidence (VLFM's coco_threshold)")
+    gdino_model_id: str = Field("IDEA-Research/grounding-dino-tiny", description="GroundingDINO checkpoint (Swin-T OGC, as VLFM) or local directory")
+    gdino_box_threshold: float = Field(0.35, description="GroundingDINO box threshold (VLFM)")
+    gdino_text_threshold: float = Field(0.25, description="GroundingDINO text threshold (VLFM)")
+    non_coco_threshold: float = Field(0.4, description="keep GroundingDINO boxes at or above this score (VLFM's non_coco_threshold)")
+    mobile_sam_checkpoint: str = Field("", description="MobileSAM weights mobile_sam.pt (from the MobileSAM GitHub repo); empty: $MOBILE_SAM_CHECKPOINT")
+    allow_random_weights: bool = Field(False, description="build MobileSAM vit_t with random weights when no checkpoint is given (tests and speed benchmarks only)")
+    iou_match: float = Field(0.5, description="mask IoU at which boxes of different prompts are the same object")
+    max_boxes: int = Field(20, description="segment at most this many boxes per frame, best first")
+
+
+@hookimpl
+def register_backends(register):
+    register(
+        "detector",
+        "yolo-mobilesam",
+        settings=YoloMobileSamSettings,
+        factory="aecnav_plugins.detectors.yolo_mobilesam.detector:YoloMobileSamDetector",
+        description="VLFM's stack: YOLOv7 (COCO) / GroundingDINO boxes + MobileSAM masks (paper baseline)",
+    )
