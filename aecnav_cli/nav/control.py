@@ -104,11 +104,7 @@ class Controller:
             if np.hypot(*to_goal) < ARRIVED_M:
                 return self._remember(agent_xy, agent_yaw_rad, Action.TURN_LEFT)
             return self._remember(agent_xy, agent_yaw_rad, self._turn_to(math.atan2(to_goal[1], to_goal[0]), agent_yaw_rad, Action.TURN_LEFT))
-        # aim at the path point `lookahead` metres along the path from the cell nearest the agent
-        s = path_length_cells(plan) * self.map_cfg.cell_size
-        i0 = int(np.argmin(np.hypot(*(path_xy - agent_xy).T)))
-        j = int(np.searchsorted(s, s[i0] + self.cfg.lookahead))
-        aim = path_xy[min(j, len(path_xy) - 1)]
+        aim = self._aim(plan, path_xy, agent_xy, maps)
         d = aim - agent_xy
         return self._remember(agent_xy, agent_yaw_rad, self._turn_to(math.atan2(d[1], d[0]), agent_yaw_rad, Action.MOVE_FORWARD))
 
@@ -119,6 +115,21 @@ class Controller:
         if abs(err) > math.radians(self.cfg.turn_deg) / 2.0:
             return Action.TURN_LEFT if err > 0 else Action.TURN_RIGHT
         return otherwise
+
+    def _aim(self, plan: np.ndarray, path_xy: np.ndarray, agent_xy: np.ndarray, maps: TopDownMaps) -> np.ndarray:
+        """The farthest path point at most ``lookahead`` along the path that the agent sees in a
+        straight navigable line (so cutting a corner never leaves the navigable map)."""
+        cs = self.map_cfg.cell_size
+        s = path_length_cells(plan) * cs
+        i0 = int(np.argmin(np.hypot(*(path_xy - agent_xy).T)))
+        j = min(int(np.searchsorted(s, s[i0] + self.cfg.lookahead)), len(plan) - 1)
+        free = maps.navigable & ~self.overlay if self.overlay.any() else maps.navigable
+        for k in range(j, i0, -1):
+            n = int(np.ceil(np.hypot(*(path_xy[k] - agent_xy)) / (0.5 * cs))) + 1
+            pts = maps.world_to_cell(agent_xy + np.linspace(0.0, 1.0, n)[:, None] * (path_xy[k] - agent_xy))
+            if free[pts[1:, 0], pts[1:, 1]].all():  # the agent's own cell may be off the map
+                return path_xy[k]
+        return path_xy[min(i0 + 1, len(plan) - 1)]
 
     def _plan(self, goal_xy: np.ndarray, maps: TopDownMaps, agent_xy: np.ndarray) -> np.ndarray | None:
         """Shortest path (global cells) to the reachable cell nearest the goal; sets ``blocked``."""

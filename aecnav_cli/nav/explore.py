@@ -27,14 +27,20 @@ REACHED_RADIUS_M = 0.3
 """An agent this close to the chosen target while the frontier persists blacklists that target."""
 BLACKLIST_RADIUS_M = 0.5
 """Frontiers whose target cell lies this close to a blacklisted point are skipped."""
-NEAR_TARGET_M = 0.5
-"""A segment with no reachable cell is driven to the reachable cell nearest its centre within this."""
+NEAR_TARGET_M = 0.25
+"""A segment with no reachable cell is driven to the reachable cell nearest its centre within this
+(a frontier hugging a wall; small enough that a frontier behind a thin wall does not qualify)."""
 START_SEARCH_M = 0.6
 """When the agent's own cell is not navigable, plans start from the nearest navigable cell this close."""
 END_LOOK_RADIUS_M = 1.5
 """The last viewpoint faces the mean direction of the unknown cells within this distance."""
 TANGENT_HALF_M = 0.25
 """The path tangent at a viewpoint is taken over this distance either side."""
+MIN_UNKNOWN_AREA_M2 = 1.0
+"""Unknown pockets smaller than this (the insides of furniture, shadows behind a chair leg) count as
+known, as VLFM fills small unexplored blobs: they are not worth a trip."""
+PATIENCE_CALLS = 25
+"""A target pursued this many calls without the path getting 0.25 m shorter is given up."""
 
 
 @dataclass
@@ -113,6 +119,7 @@ class Explorer:
         self.frontiers: list[Frontier] = []
         self.current: Frontier | None = None
         self.blacklist: list[np.ndarray] = []
+        self._progress: tuple[np.ndarray, float, int] | None = None
         self._stamp_id = 0
         self._stamp.fill(0)
 
@@ -148,8 +155,12 @@ class Explorer:
         else:
             nav = np.ascontiguousarray(nav)
 
-        # Frontier cells: explored, not an obstacle, 4-adjacent to an unknown cell.
+        # Frontier cells: explored, not an obstacle, 4-adjacent to an unknown cell (of a big pocket).
         unknown = (~expl).astype(np.uint8)
+        n_unk, unk_lab, unk_stats, _ = cv2.connectedComponentsWithStats(unknown, connectivity=4)
+        small = np.nonzero(unk_stats[:, cv2.CC_STAT_AREA] < MIN_UNKNOWN_AREA_M2 / cs**2)[0]
+        if small.size:
+            unknown[np.isin(unk_lab, small)] = 0
         cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
         near_unknown = cv2.dilate(unknown, cross, borderType=cv2.BORDER_CONSTANT, borderValue=1).astype(bool)
         front = expl & ~obst & near_unknown
@@ -211,10 +222,16 @@ class Explorer:
                 )
             )
             f.semantic = self._semantic(maps, f.target_cell)
+        # A frontier whose path reveals no unknown cell is not worth the trip (by G's own measure).
+        cands = [f for f in cands if f.info_gain > 0]
+        if not cands:
+            self.current = None
+            return None
         self._score(cands)
         self.frontiers = cands
         chosen = max(cands, key=lambda f: f.utility)
         chosen = self._hysteresis(cands, chosen, maps, agent_xy)
+        chosen = self._patience(cands, chosen)
         self.current = chosen
         return chosen
 
@@ -270,6 +287,22 @@ class Explorer:
         for f, u, s, g, c in zip(cands, U, S, G, C):
             f.utility = float(u)
             f.terms = {"S": float(s), "G": float(g), "C": float(c)}
+
+    def _patience(self, cands: list[Frontier], chosen: Frontier) -> Frontier:
+        """Give up a target that the agent has not got closer to for PATIENCE_CALLS calls."""
+        cs = self.map_cfg.cell_size
+        p = self._progress
+        same = p is not None and np.hypot(*(chosen.target_cell - p[0])) * cs < MATCH_RADIUS_M
+        if not same or chosen.cost_m < p[1] - 0.25:
+            self._progress = (chosen.target_cell.copy(), chosen.cost_m, 0)
+            return chosen
+        self._progress = (p[0], p[1], p[2] + 1)
+        if p[2] + 1 < PATIENCE_CALLS:
+            return chosen
+        self.blacklist.append(chosen.target_cell.copy())
+        self._progress = None
+        others = [f for f in cands if f is not chosen]
+        return max(others, key=lambda f: f.utility) if others else chosen
 
     def _hysteresis(self, cands: list[Frontier], best: Frontier, maps: TopDownMaps, agent_xy) -> Frontier:
         """Keep the previous frontier unless ``best`` beats it by switch_margin; blacklist reached targets."""

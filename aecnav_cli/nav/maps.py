@@ -78,7 +78,8 @@ class TopDownMaps:
     Attributes (N = ``cfg.size_cells``):
         obstacles: (N, N) bool, a depth point in the height band fell in the cell.
         explored: (N, N) bool, the cell was inside a field-of-view cone (seen free or seen at all).
-        navigable: (N, N) bool, explored, not an obstacle, no obstacle within ``agent_radius``.
+        navigable: (N, N) bool, explored, not an obstacle, no obstacle cell within ``agent_radius``
+            plus half a cell (`inflation_radius_cells`) of the cell.
         value: (N, N) float32, the fused scene score (VLFM value map).
         confidence: (N, N) float32, its confidence.
         bounds: (row_min, row_max, col_min, col_max) of all touched cells, half-open
@@ -96,8 +97,15 @@ class TopDownMaps:
         self.navigable = np.zeros((n, n), bool)
         self.value = np.zeros((n, n), np.float32)
         self.confidence = np.zeros((n, n), np.float32)
-        self._inflate = disk_kernel(self.cfg.agent_radius / self.cfg.cell_size)
+        # An obstacle cell's centre lies up to half a cell behind the surface that made it: inflate
+        # by the radius plus half a cell so that a navigable cell's centre really clears the agent.
+        self._inflate = disk_kernel(self.inflation_radius_cells)
         self.reset()
+
+    @property
+    def inflation_radius_cells(self) -> float:
+        """The inflation radius, cells: agent_radius / cell_size + 0.5."""
+        return self.cfg.agent_radius / self.cfg.cell_size + 0.5
 
     @property
     def inflation_cells(self) -> int:

@@ -73,12 +73,12 @@ def test_explored_area_is_the_field_of_view_cone_clipped_by_walls():
 
 
 def test_navigable_is_explored_free_space_eroded_by_the_agent_radius(spun):
-    radius_cells = spun.cfg.agent_radius / spun.cfg.cell_size
+    radius_cells = spun.cfg.agent_radius / spun.cfg.cell_size + 0.5  # + half a cell of discretisation
     dist_to_obstacle = distance_transform_edt(~spun.obstacles)
     expected = spun.explored & (dist_to_obstacle > radius_cells + 1e-9)
     assert np.array_equal(spun.navigable, expected)
-    # concretely: a cell 0.1 m from a wall is not navigable, one 0.4 m away is
-    for x, ok in ((1.9, False), (1.6, True)):
+    # concretely: cells 0.1 m and 0.18 m from a wall are not navigable, one 0.4 m away is
+    for x, ok in ((1.9, False), (1.82, False), (1.6, True)):
         r, c = spun.world_to_cell(np.array([x, 0.0]))
         assert spun.navigable[r, c] == ok
 

@@ -1,0 +1,82 @@
+"""Frames files (load/save/validation) and the step-latency benchmark's summary line."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aecnav_cli.nav._grid_frames import load_frames, save_frames, synthetic_walk
+
+from .grids import CAMERA
+
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "step_latency.py"
+
+
+def bench_module():
+    spec = importlib.util.spec_from_file_location("step_latency", BENCH)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def small_walk(n: int) -> dict:
+    return synthetic_walk(n, width=CAMERA.width, height=CAMERA.height)
+
+
+def test_frames_round_trip(tmp_path):
+    f = small_walk(3)
+    path = tmp_path / "walk.npz"
+    save_frames(path, f["depth"], f["pose"], f["camera"], f["scene_score"])
+    g = load_frames(path)
+    assert np.array_equal(g["depth"], f["depth"]) and np.allclose(g["pose"], f["pose"])
+    assert g["camera"] == f["camera"] and np.allclose(g["scene_score"], f["scene_score"]) and g["rgb"] is None
+    assert list(tmp_path.iterdir()) == [path]  # no temporary file left behind
+
+
+@pytest.mark.parametrize(
+    "arrays, message",
+    [
+        ({"pose": np.zeros((2, 4, 4)), "fx": 1, "fy": 1, "cx": 0, "cy": 0}, "lacks depth"),
+        ({"depth": np.zeros((2, 4, 5)), "pose": np.zeros((3, 4, 4)), "fx": 1, "fy": 1, "cx": 0, "cy": 0}, r"pose must be \(2, 4, 4\)"),
+        ({"depth": np.zeros((4, 5)), "pose": np.zeros((4, 4)), "fx": 1, "fy": 1, "cx": 0, "cy": 0}, "depth must be"),
+        ({"depth": np.zeros((1, 4, 5)), "pose": np.zeros((1, 4, 4)), "fx": [1, 2], "fy": 1, "cx": 0, "cy": 0}, "fx must be"),
+        ({"depth": np.zeros((1, 4, 5)), "pose": np.zeros((1, 4, 4)), "fx": 1, "fy": 1, "cx": 0, "cy": 0,
+          "rgb": np.zeros((1, 4, 5), np.uint8)}, "rgb must be"),
+    ],
+)
+def test_bad_frames_files_give_one_line_errors(tmp_path, arrays, message):
+    path = tmp_path / "bad.npz"
+    np.savez(path, **arrays)
+    with pytest.raises(ValueError, match=message) as e:
+        load_frames(path)
+    assert "\n" not in str(e.value)
+
+
+def test_missing_or_unreadable_frames_file(tmp_path):
+    with pytest.raises(ValueError, match="does not exist"):
+        load_frames(tmp_path / "nope.npz")
+    (tmp_path / "junk.npz").write_text("not a zip")
+    with pytest.raises(ValueError, match="not a readable"):
+        load_frames(tmp_path / "junk.npz")
+
+
+def test_benchmark_replays_any_valid_file_and_ends_with_a_json_line(tmp_path, capsys):
+    f = small_walk(8)
+    path = tmp_path / "walk.npz"
+    save_frames(path, f["depth"], f["pose"], f["camera"])  # no scene_score, no rgb
+    assert bench_module().main([str(path), "--size-cells", "400", "--warmup", "1"]) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    out = json.loads(last)
+    assert out["frames"] == 8 and set(out["stages"]) == {"evidence", "mapping", "planning"}
+    for v in out["stages"].values():
+        assert 0 <= v["median_ms"] <= v["p95_ms"]
+    assert out["total_median_ms"] > 0
+
+
+def test_benchmark_rejects_a_bad_file_with_exit_code_2(tmp_path, capsys):
+    assert bench_module().main([str(tmp_path / "missing.npz")]) == 2
+    assert "does not exist" in capsys.readouterr().err
