@@ -101,6 +101,21 @@ def test_goal_aliases_and_grounding_dino_phrases():
     assert match_prompt("lamp", ["kettle"]) is None
 
 
+def test_grounding_dino_boxes_come_in_the_observation_pixel_frame(tmp_path):
+    pytest.importorskip("transformers")
+    from aecnav_plugins.detectors.yolo_mobilesam.boxes import GroundingDinoBoxes
+
+    from .tiny_models import tiny_grounding_dino
+
+    model, processor = tiny_grounding_dino(str(tmp_path))
+    gd = GroundingDinoBoxes("tiny", torch.device("cpu"), box_threshold=0.0, text_threshold=0.0, model=model, processor=processor)
+    boxes, scores, phrases = gd(observation(48, 64).rgb, ["chair", "coffee machine"])
+    assert boxes.shape == (10, 4) and scores.shape == (10,) and len(phrases) == 10
+    assert np.all((scores >= 0) & (scores <= 1)) and all(isinstance(p, str) for p in phrases)
+    assert np.all(boxes[:, [0, 2]] <= 64 + 1e-3) and np.all(boxes[:, [1, 3]] <= 48 + 1e-3)
+    assert np.all(boxes[:, 2] >= boxes[:, 0]) and np.all(boxes[:, 3] >= boxes[:, 1])
+
+
 @pytest.mark.skipif(MOBILE_SAM_MISSING is None, reason="mobile_sam imports here")
 def test_missing_mobile_sam_is_a_one_line_error():
     with pytest.raises(BackendUnavailable) as err:

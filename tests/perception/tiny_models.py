@@ -110,3 +110,33 @@ def tiny_blip2_retrieval(seed: int = 0):
             if p.ndim > 1 or "embedding" in name:
                 p.normal_(0.0, 0.3)
     return model
+
+
+def tiny_grounding_dino(tmp_dir: str, seed: int = 0):
+    """(GroundingDinoForObjectDetection, GroundingDinoProcessor): Swin of width 8, d_model 32, 10 queries,
+    a BERT word-piece tokenizer over a small vocabulary written to ``tmp_dir``; 128 px images."""
+    torch = pytest.importorskip("torch")
+    pytest.importorskip("transformers")
+    import os
+
+    from transformers import (BertConfig, BertTokenizerFast, GroundingDinoConfig, GroundingDinoForObjectDetection,
+                              GroundingDinoImageProcessor, GroundingDinoProcessor, SwinConfig)
+
+    vocab = "[PAD] [UNK] [CLS] [SEP] [MASK] . chair sofa bench ottoman coffee machine kettle".split()
+    path = os.path.join(tmp_dir, "vocab.txt")
+    with open(path, "w") as f:
+        f.write("\n".join(vocab))
+    processor = GroundingDinoProcessor(
+        image_processor=GroundingDinoImageProcessor(size={"shortest_edge": 128, "longest_edge": 128}),
+        tokenizer=BertTokenizerFast(path),
+    )
+    cfg = GroundingDinoConfig(
+        backbone_config=SwinConfig(image_size=128, patch_size=4, embed_dim=8, depths=[1, 1, 1, 1], num_heads=[1, 1, 1, 1],
+                                   window_size=2, out_features=["stage2", "stage3", "stage4"]),
+        text_config=BertConfig(vocab_size=len(vocab), hidden_size=32, num_hidden_layers=1, num_attention_heads=2,
+                               intermediate_size=37, max_position_embeddings=64),
+        d_model=32, num_queries=10, encoder_layers=1, decoder_layers=2, encoder_ffn_dim=32, decoder_ffn_dim=32,
+        encoder_attention_heads=2, decoder_attention_heads=2, encoder_n_points=2, decoder_n_points=2, max_text_len=32,
+    )
+    torch.manual_seed(seed)
+    return GroundingDinoForObjectDetection(cfg).eval(), processor

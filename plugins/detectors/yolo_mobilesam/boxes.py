@@ -122,7 +122,7 @@ class GroundingDinoBoxes:
         res = self.processor.post_process_grounded_object_detection(
             out, inputs["input_ids"], threshold=self.box_threshold, text_threshold=self.text_threshold, target_sizes=[(h0, w0)]
         )[0]
-        names = res.get("text_labels", res.get("labels"))
+        names = res["text_labels"] if "text_labels" in res else res["labels"]
         return res["boxes"].float().cpu().numpy(), res["scores"].float().cpu().numpy(), [str(n) for n in names]
 
 
