@@ -40,7 +40,8 @@ def test_resume_runs_only_the_missing_episodes(tmp_path):
     # ... while the folder's own config resumes, and executor settings may change
     (out / R.EPISODES_FILE).write_text("\n".join(json.dumps(r) for r in _lines(out)[:1]) + "\n")
     _run(F.fake_config(episodes=3, workers=2), out, resume=True, progress=lambda d, t, r: seen.append((d, t, r and r["episode_id"])))
-    assert [r["episode_id"] for r in _lines(out)] == ["ep000", "ep001", "ep002"]
+    ids = [r["episode_id"] for r in _lines(out)]
+    assert ids[0] == "ep000" and sorted(ids) == ["ep000", "ep001", "ep002"]  # two workers: completion order
     assert seen[0] == (1, 3, None) and sorted(s[2] for s in seen[1:]) == ["ep001", "ep002"]
 
 
