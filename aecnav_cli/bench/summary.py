@@ -7,6 +7,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from aecnav_cli.bench.runner import STAGES
 from aecnav_cli.bench.results import EPISODES_FILE, SUMMARY_FILE, atomic_write_text, read_episodes, to_json
 
 # --------------------------------------------------------------------------------------------
@@ -34,7 +35,9 @@ def summarize_records(records: list[dict]) -> dict[str, Any]:
     recs = sorted(records, key=lambda r: str(r["episode_id"]))
     ok = [r for r in recs if not r.get("error")]
     n = len(recs)
-    stage_names = sorted({k for r in ok for k, v in (r.get("stage_ms") or {}).items() if isinstance(v, dict)})
+    order = {name: i for i, name in enumerate(STAGES)}
+    stage_names = sorted({k for r in ok for k, v in (r.get("stage_ms") or {}).items() if isinstance(v, dict)},
+                         key=lambda k: (order.get(k, len(order)), k))
     stages: dict[str, dict[str, float | None]] = {}
     total_steps = sum(int((r.get("stage_ms") or {}).get("steps", r.get("steps") or 0)) for r in ok)
     for name in stage_names:
