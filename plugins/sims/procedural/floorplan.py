@@ -1,0 +1,225 @@
+"""Seeded multi-room floor plans on a 1 m cell grid, in the spirit of ProcTHOR's floor-plan growth.
+
+ProcTHOR (allenai/procthor, procthor/generation/floorplan_generation.py) follows Lopes et al.'s
+constrained growth: rooms get target areas, seed cells are spread over the house, each room grows
+as a rectangle, leftovers fill L-shapes and go to the neighbour with the most contact, bad layouts
+are resampled. Doors follow procthor/generation/doors.py in spirit: public rooms (living room,
+hallway, kitchen, dining room) connect to each other, private rooms to a public neighbour, and a
+spanning tree guarantees every room is reachable.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+ROOM_AREA_M2 = {
+    "living_room": (16, 30), "kitchen": (8, 16), "bedroom": (9, 18), "bathroom": (4, 8),
+    "office": (8, 14), "hallway": (5, 10), "dining_room": (10, 18),
+}
+"""Target floor area per room type, square metres (typical of real flats)."""
+PUBLIC = ("living_room", "hallway", "kitchen", "dining_room")
+MAX_SIDE_CELLS = {"living_room": 7, "hallway": 8}
+"""Longest room side in cells; 6 m otherwise (rooms of 3 to 6 m)."""
+MIN_SIDE_CELLS = {"bathroom": 2, "hallway": 2}
+"""Shortest side of a room's core rectangle in cells; 3 m otherwise."""
+DOOR_WIDTH_M = (0.9, 1.0)
+
+
+@dataclass
+class FloorPlan:
+    """A floor plan. ``grid``: (rows, cols) int, room index per 1 m cell, -1 outside; row = y, col = x."""
+
+    grid: np.ndarray
+    room_types: list[str]
+    doors: list[tuple[int, int, tuple[float, float], tuple[float, float]]]
+    """(room_a, room_b, p0_xy, p1_xy): the door gap on the wall centreline, metres."""
+
+
+def _room_types(n: int, rng: np.random.Generator) -> list[str]:
+    types = ["living_room", "kitchen", "bedroom", "bathroom"][: max(3, min(n, 4))]
+    if n >= 6:
+        types.append("hallway")
+    extra = ["bedroom", "bathroom", "office", "dining_room"]
+    while len(types) < n:
+        types.append(extra[rng.choice(4, p=[0.35, 0.2, 0.25, 0.2])])
+    return types
+
+
+def _grow(grid, rects, targets, max_sides, rng, cap_to_target: bool) -> None:
+    """Grow each room's rectangle one row or column at a time while the new strip is free."""
+    rows, cols = grid.shape
+    growing = True
+    while growing:
+        growing = False
+        for i in np.argsort([-t for t in targets]):
+            r0, r1, c0, c1 = rects[i]
+            area = (r1 - r0) * (c1 - c0)
+            if cap_to_target and area >= targets[i]:
+                continue
+            h, w = r1 - r0, c1 - c0
+            options = []
+            if h < max_sides[i]:
+                options += [("r0", r0 - 1 >= 0 and np.all(grid[r0 - 1, c0:c1] == -1)), ("r1", r1 < rows and np.all(grid[r1, c0:c1] == -1))]
+            if w < max_sides[i]:
+                options += [("c0", c0 - 1 >= 0 and np.all(grid[r0:r1, c0 - 1] == -1)), ("c1", c1 < cols and np.all(grid[r0:r1, c1] == -1))]
+            # prefer growing the short side, so rooms stay roughly square (aspect <= 2)
+            ok = [o for o, free in options if free]
+            ok.sort(key=lambda o: (h if o[0] == "r" else w) + rng.random() * 0.5)
+            for side in ok:
+                nh, nw = h + (side[0] == "r"), w + (side[0] == "c")
+                if max(nh, nw) > 2 * min(nh, nw) + 1 and cap_to_target:
+                    continue
+                if side == "r0":
+                    r0 -= 1
+                    grid[r0, c0:c1] = i
+                elif side == "r1":
+                    grid[r1, c0:c1] = i
+                    r1 += 1
+                elif side == "c0":
+                    c0 -= 1
+                    grid[r0:r1, c0] = i
+                else:
+                    grid[r0:r1, c1] = i
+                    c1 += 1
+                rects[i] = [r0, r1, c0, c1]
+                growing = True
+                break
+
+
+def _fill_leftovers(grid: np.ndarray, inside: np.ndarray) -> None:
+    """Give each unassigned inside cell to the neighbouring room it touches most (L-shape growth)."""
+    while True:
+        todo = np.argwhere(inside & (grid == -1))
+        if len(todo) == 0:
+            return
+        changed = False
+        for r, c in todo:
+            counts: dict[int, int] = {}
+            for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                rr, cc = r + dr, c + dc
+                if 0 <= rr < grid.shape[0] and 0 <= cc < grid.shape[1] and grid[rr, cc] >= 0:
+                    counts[grid[rr, cc]] = counts.get(grid[rr, cc], 0) + 1
+            if counts:
+                grid[r, c] = max(sorted(counts), key=lambda k: counts[k])
+                changed = True
+        if not changed:
+            return
+
+
+def shared_runs(grid: np.ndarray, a: int, b: int) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """Straight runs of cell edges shared by rooms a and b, as ((x0, y0), (x1, y1)) in metres."""
+    runs = []
+    # vertical edges between (r, c) and (r, c + 1): x = c + 1
+    va = ((grid[:, :-1] == a) & (grid[:, 1:] == b)) | ((grid[:, :-1] == b) & (grid[:, 1:] == a))
+    ha = ((grid[:-1, :] == a) & (grid[1:, :] == b)) | ((grid[:-1, :] == b) & (grid[1:, :] == a))
+    for c in range(va.shape[1]):
+        r = 0
+        while r < va.shape[0]:
+            if va[r, c]:
+                r1 = r
+                while r1 < va.shape[0] and va[r1, c]:
+                    r1 += 1
+                runs.append(((c + 1.0, float(r)), (c + 1.0, float(r1))))
+                r = r1
+            r += 1
+    for r in range(ha.shape[0]):
+        c = 0
+        while c < ha.shape[1]:
+            if ha[r, c]:
+                c1 = c
+                while c1 < ha.shape[1] and ha[r, c1]:
+                    c1 += 1
+                runs.append(((float(c), r + 1.0), (float(c1), r + 1.0)))
+                c = c1
+            c += 1
+    return runs
+
+
+def _doors(grid, types, rng):
+    n = len(types)
+    runs = {}
+    for a in range(n):
+        for b in range(a + 1, n):
+            rs = [r for r in shared_runs(grid, a, b) if math.dist(*r) >= 2.0]
+            if rs:
+                runs[(a, b)] = rs
+    # Prim's tree over the adjacency graph; edge cost favours public-public, then private-public
+    def cost(a, b):
+        pa, pb = types[a] in PUBLIC, types[b] in PUBLIC
+        return (1.0 if pa and pb else 1.5 if pa or pb else 4.0) + rng.random()
+
+    start = types.index("hallway") if "hallway" in types else 0
+    inside, edges = {start}, []
+    while len(inside) < n:
+        best = None
+        for (a, b) in sorted(runs):
+            if (a in inside) != (b in inside):
+                c = cost(a, b)
+                if best is None or c < best[0]:
+                    best = (c, a, b)
+        if best is None:
+            return None  # the adjacency graph is not connected: resample the plan
+        edges.append((best[1], best[2]))
+        inside |= {best[1], best[2]}
+    for (a, b) in sorted(runs):  # extra openings between public rooms, as in open-plan flats
+        if (a, b) not in edges and types[a] in PUBLIC and types[b] in PUBLIC and rng.random() < 0.5:
+            edges.append((a, b))
+    doors = []
+    for a, b in edges:
+        (x0, y0), (x1, y1) = runs[(a, b)][rng.integers(len(runs[(a, b)]))]
+        length, width = math.hypot(x1 - x0, y1 - y0), rng.uniform(*DOOR_WIDTH_M)
+        s = rng.uniform(0.35 + width / 2, length - 0.35 - width / 2)
+        ux, uy = (x1 - x0) / length, (y1 - y0) / length
+        doors.append((a, b, (x0 + ux * (s - width / 2), y0 + uy * (s - width / 2)), (x0 + ux * (s + width / 2), y0 + uy * (s + width / 2))))
+    return doors
+
+
+def generate_floorplan(rng: np.random.Generator, min_rooms: int, max_rooms: int, attempts: int = 200) -> FloorPlan:
+    """A connected floor plan with ``min_rooms`` to ``max_rooms`` rooms, rooms at least 3 m wide (bathrooms and hallways 2 m)."""
+    n = int(rng.integers(min_rooms, max_rooms + 1))
+    for _ in range(attempts):
+        types = _room_types(n, rng)
+        targets = [rng.uniform(*ROOM_AREA_M2[t]) for t in types]
+        total = sum(targets)
+        aspect = rng.uniform(0.75, 1.35)
+        cols = max(4, int(round(math.sqrt(total * aspect))))
+        rows = max(4, int(math.ceil(total / cols)))
+        inside = np.ones((rows, cols), bool)
+        if n >= 5 and rng.random() < 0.35:  # an L-shaped house: cut a corner
+            cr, cc = int(rng.integers(2, max(3, rows // 3 + 1))), int(rng.integers(2, max(3, cols // 3 + 1)))
+            inside[rows - cr if rng.random() < 0.5 else 0:][:cr, cols - cc:] = False
+        grid = np.where(inside, -1, -2)
+        cells = np.argwhere(inside)
+        rects = []
+        for i in range(n):  # spread the seeds: each is the farthest of a few random candidates
+            cand = cells[rng.choice(len(cells), size=min(12, len(cells)), replace=False)]
+            cand = [c for c in cand if grid[c[0], c[1]] == -1]
+            if not cand:
+                break
+            if rects:
+                seeds = np.array([[r[0], r[2]] for r in rects])
+                d = [np.min(np.abs(seeds - c).sum(1)) for c in cand]
+                r, c = cand[int(np.argmax(d))]
+            else:
+                r, c = cand[0]
+            grid[r, c] = i
+            rects.append([r, r + 1, c, c + 1])
+        if len(rects) < n:
+            continue
+        max_sides = [MAX_SIDE_CELLS.get(t, 6) for t in types]
+        _grow(grid, rects, targets, max_sides, rng, cap_to_target=True)
+        _grow(grid, rects, targets, max_sides, rng, cap_to_target=False)
+        _fill_leftovers(grid, grid == -1)
+        grid[grid == -2] = -1
+        areas = np.bincount(grid[grid >= 0].ravel(), minlength=n)
+        sides_ok = all(min(rects[i][1] - rects[i][0], rects[i][3] - rects[i][2]) >= MIN_SIDE_CELLS.get(types[i], 3) for i in range(n))
+        if np.any(areas < 4) or not sides_ok or np.any(grid[inside] < 0):
+            continue
+        doors = _doors(grid, types, rng)
+        if doors is None:
+            continue
+        return FloorPlan(grid.astype(np.int16), types, doors)
+    raise RuntimeError(f"no valid floor plan with {n} rooms after {attempts} attempts")

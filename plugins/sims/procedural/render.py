@@ -1,0 +1,171 @@
+"""The camera: open3d RaycastingScene over a house mesh, shaded and textured in one numba pass.
+
+Ray directions are ``R @ K^-1 [u, v, 1]`` with the pixel centre of column u at image x = u (the
+convention of ``CameraIntrinsics``: cx = (W - 1) / 2), so every direction has camera-z component 1
+and the ray parameter ``t_hit`` is the planar z-depth, as in Habitat.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import open3d as o3d
+from numba import njit
+
+from aecnav_cli.kinds import CameraIntrinsics
+from aecnav_plugins.sims.procedural.mesh import HouseMesh
+
+_INVALID = np.uint32(0xFFFFFFFF)
+
+
+@njit(cache=True, fastmath=True)
+def _hash(ix, iy):
+    """A cheap integer hash of two lattice coordinates -> [0, 1)."""
+    h = (np.int64(ix) * 374761393 + np.int64(iy) * 668265263) & 0xFFFFFFFF
+    h = ((h ^ (h >> 13)) * 1274126177) & 0xFFFFFFFF
+    return ((h ^ (h >> 16)) & 0xFFFF) / 65536.0
+
+
+@njit(cache=True, fastmath=True)
+def _noise(a, b):
+    ia, ib = np.floor(a), np.floor(b)
+    fa, fb = a - ia, b - ib
+    fa, fb = fa * fa * (3 - 2 * fa), fb * fb * (3 - 2 * fb)
+    v0 = _hash(ia, ib) * (1 - fa) + _hash(ia + 1, ib) * fa
+    v1 = _hash(ia, ib + 1) * (1 - fa) + _hash(ia + 1, ib + 1) * fa
+    return v0 * (1 - fb) + v1 * fb
+
+
+@njit(cache=True, fastmath=True)
+def _texture(tex, a, b, hz):
+    """Brightness factor of texture ``tex`` at face coordinates (a, b) metres."""
+    if tex == 1:  # wood grain
+        return 0.9 + 0.08 * np.sin(a * 60.0 + 5.0 * _noise(a * 2.0, b * 12.0))
+    if tex == 2:  # fabric: fine weave plus grain
+        return 0.9 + 0.08 * _hash(np.floor(a * 180.0), np.floor(b * 180.0)) + 0.04 * np.sin(a * 320.0) * np.sin(b * 320.0)
+    if tex == 3:  # floor / wall tiles, 0.4 m with grout
+        fa, fb = a / 0.4 - np.floor(a / 0.4), b / 0.4 - np.floor(b / 0.4)
+        if fa < 0.035 or fb < 0.035:
+            return 0.62
+        return 0.93 + 0.07 * _hash(np.floor(a / 0.4), np.floor(b / 0.4))
+    if tex == 4:  # plaster: soft blotches
+        return 0.92 + 0.08 * _noise(a * 2.5, b * 2.5) + 0.03 * _noise(a * 20.0, b * 20.0)
+    if tex == 5:  # planks, 0.15 m wide, staggered joints
+        j = np.floor(b / 0.15)
+        fb = b / 0.15 - j
+        k = np.floor(a / 1.2 + _hash(j, 7.0) * 3.0)
+        if fb < 0.05 or (a / 1.2 + _hash(j, 7.0) * 3.0) - k < 0.01:
+            return 0.68
+        return (0.82 + 0.18 * _hash(j, k)) * (0.93 + 0.07 * np.sin(a * 30.0 + 4.0 * _noise(a, b * 8.0)))
+    if tex == 6:  # carpet
+        return 0.86 + 0.1 * _hash(np.floor(a * 140.0), np.floor(b * 140.0)) + 0.06 * _noise(a * 1.5, b * 1.5)
+    if tex == 7:  # screen: a faint reflection band
+        return 1.0 + 0.8 * max(0.0, np.sin(a * 2.0 + b * 3.0)) ** 4
+    if tex == 8:  # brushed metal
+        return 0.9 + 0.1 * np.sin(b * 380.0 + a * 3.0)
+    return 1.0
+
+
+@njit(cache=True, fastmath=True)
+def shade_kernel(t_hit, prim, normals, rays, tri_color, tri_tex, tri_inst, room_grid, dmin, dmax,
+                 rgb_out, depth_out, inst_out, room_out):
+    """One pass over N rays: RGB (N, 3) uint8, depth (N,) float32, instance (N,) int32, room (N,) int16."""
+    lx, ly, lz = 0.35, 0.25, 0.9
+    ln = np.sqrt(lx * lx + ly * ly + lz * lz)
+    lx, ly, lz = lx / ln, ly / ln, lz / ln
+    rows, cols = room_grid.shape
+    for i in range(t_hit.shape[0]):
+        t = t_hit[i]
+        p = prim[i]
+        if p == 0xFFFFFFFF or not np.isfinite(t):
+            rgb_out[i, 0] = 0
+            rgb_out[i, 1] = 0
+            rgb_out[i, 2] = 0
+            depth_out[i] = 0.0
+            inst_out[i] = 0
+            room_out[i] = -1
+            continue
+        hx = rays[i, 0] + t * rays[i, 3]
+        hy = rays[i, 1] + t * rays[i, 4]
+        hz = rays[i, 2] + t * rays[i, 5]
+        depth_out[i] = 0.0 if t < dmin else (dmax if t > dmax else t)
+        nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
+        anx, any_, anz = abs(nx), abs(ny), abs(nz)
+        if anz >= anx and anz >= any_:
+            a, b = hx, hy
+        elif anx >= any_:
+            a, b = hy, hz
+        else:
+            a, b = hx, hz
+        f = _texture(tri_tex[p], a, b, hz)
+        ndl = abs(nx * lx + ny * ly + nz * lz)
+        light = (0.42 + 0.58 * ndl) / (1.0 + 0.03 * t)
+        if anz < 0.5:  # soft contact shadow near the floor
+            light *= 0.82 + 0.18 * min(1.0, hz / 0.25)
+        for ch in range(3):
+            v = tri_color[p, ch] * f * light * 255.0
+            rgb_out[i, ch] = 255 if v > 255.0 else (0 if v < 0.0 else np.uint8(v))
+        inst_out[i] = tri_inst[p]
+        r, c = int(np.floor(hy)), int(np.floor(hx))
+        room_out[i] = room_grid[r, c] if (r >= 0 and c >= 0 and r < rows and c < cols) else -1
+
+
+@njit(cache=True, fastmath=True)
+def make_rays(dirs_cam, R, t, out):
+    """out (N, 6) float32 = (t, R @ dirs_cam[i]) for (N, 3) camera-frame directions."""
+    for i in range(dirs_cam.shape[0]):
+        x, y, z = dirs_cam[i, 0], dirs_cam[i, 1], dirs_cam[i, 2]
+        out[i, 0], out[i, 1], out[i, 2] = t[0], t[1], t[2]
+        out[i, 3] = R[0, 0] * x + R[0, 1] * y + R[0, 2] * z
+        out[i, 4] = R[1, 0] * x + R[1, 1] * y + R[1, 2] * z
+        out[i, 5] = R[2, 0] * x + R[2, 1] * y + R[2, 2] * z
+
+
+class Renderer:
+    """Renders one house from any camera pose; the BVH is built once per house."""
+
+    def __init__(self, mesh: HouseMesh, room_grid: np.ndarray, nthreads: int = 0):
+        self.mesh, self.nthreads = mesh, int(nthreads)
+        self.room_grid = np.ascontiguousarray(room_grid, np.int16)
+        self.scene = o3d.t.geometry.RaycastingScene()
+        self.scene.add_triangles(o3d.core.Tensor(mesh.vertices), o3d.core.Tensor(mesh.triangles))
+        self._camera: CameraIntrinsics | None = None
+
+    def _rays_cam(self, camera: CameraIntrinsics) -> np.ndarray:
+        if self._camera != camera:
+            u, v = np.meshgrid(np.arange(camera.width, dtype=np.float64), np.arange(camera.height, dtype=np.float64))
+            d = np.stack([(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, np.ones_like(u)], -1)
+            self._dirs_cam = d.reshape(-1, 3).astype(np.float32)
+            self._rays = np.empty((len(self._dirs_cam), 6), np.float32)
+            self._camera = camera
+        return self._dirs_cam
+
+    def cast(self, rays: np.ndarray) -> dict[str, np.ndarray]:
+        """Cast (N, 6) float32 rays (origin, direction); returns t_hit, primitive_ids, primitive_normals as numpy."""
+        out = self.scene.cast_rays(o3d.core.Tensor.from_numpy(np.ascontiguousarray(rays, np.float32)), nthreads=self.nthreads)
+        return {k: out[k].numpy() for k in ("t_hit", "primitive_ids", "primitive_normals")}
+
+    def first_instance(self, origins: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """Instance id first hit on the segment origin -> target, for (N, 3) arrays; 0 = structure, -1 = nothing."""
+        d = (targets - origins).astype(np.float32)
+        hit = self.cast(np.concatenate([origins.astype(np.float32), d], 1))
+        ok = (hit["primitive_ids"] != _INVALID) & (hit["t_hit"] <= 1.0 + 1e-3)
+        out = np.full(len(origins), -1, np.int64)
+        out[ok] = self.mesh.tri_instance[hit["primitive_ids"][ok]]
+        return out
+
+    def render(self, camera: CameraIntrinsics, pose_house_from_cam: np.ndarray) -> dict[str, np.ndarray]:
+        """rgb (H, W, 3) uint8, depth_m (H, W) float32 (planar z; < depth_min -> 0, > depth_max -> depth_max),
+        instance_ids (H, W) int32 (0 = structure), room_ids (H, W) int16 (-1 = none)."""
+        dirs = self._rays_cam(camera)
+        rays = self._rays
+        make_rays(dirs, np.ascontiguousarray(pose_house_from_cam[:3, :3], np.float32),
+                  np.ascontiguousarray(pose_house_from_cam[:3, 3], np.float32), rays)
+        hit = self.cast(rays)
+        n, (h, w) = len(rays), (camera.height, camera.width)
+        rgb, depth = np.empty((n, 3), np.uint8), np.empty(n, np.float32)
+        inst, room = np.empty(n, np.int32), np.empty(n, np.int16)
+        shade_kernel(hit["t_hit"], hit["primitive_ids"], hit["primitive_normals"], rays, self.mesh.tri_color, self.mesh.tri_tex,
+                     self.mesh.tri_instance, self.room_grid, np.float32(camera.depth_min_m), np.float32(camera.depth_max_m),
+                     rgb, depth, inst, room)
+        return {"rgb": rgb.reshape(h, w, 3), "depth_m": depth.reshape(h, w), "instance_ids": inst.reshape(h, w),
+                "room_ids": room.reshape(h, w)}

@@ -1,0 +1,226 @@
+"""ProceduralWorld: the embedded default world (sim backend ``procedural``).
+
+Frames. Houses live in their own *house frame* (house.py). Observations and goal positions are in
+the *episode frame* of ``kinds.py``: origin on the floor under the start position, x along the start
+heading, y to its left, z up; ``truth.extra["episode_from_house"]`` is the (4, 4) transform.
+``EpisodeSpec.start_position`` / ``start_yaw_rad`` and the goal positions of the episode file are
+in the house frame.
+
+Actuation is noise-free (Habitat's default), so ``reset``'s seed changes nothing here; the oracle
+perception backends take their own seed.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from aecnav_cli.bench.episodes import ObjectNavSet, goals_key, read_objectnav, write_objectnav
+from aecnav_cli.kinds import Action, CameraIntrinsics, Command, EpisodeSpec, Observation, Truth, VelocityCommand, World
+from aecnav_plugins.sims.procedural.episodegen import build_set
+from aecnav_plugins.sims.procedural.house import House, generate_house
+from aecnav_plugins.sims.procedural.scene import Scene, scene_id_for
+from aecnav_plugins.sims.procedural.settings import ProceduralSettings
+
+_SCENE_RE = re.compile(r"seed(-?\d+)/house(\d+)\.house\.json$")
+VELOCITY_SUBSTEP_S = 0.05
+NEAR_CATEGORY_M = 1.0
+"""``stopped_near_category`` names the nearest instance within this distance of the stop position."""
+
+
+def cam_pose(x: float, y: float, yaw: float, height: float) -> np.ndarray:
+    """(4, 4) pose_world_from_cam of a level camera (OpenCV axes) at (x, y, height) looking along yaw."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = (s, -c, 0.0), (0.0, 0.0, -1.0), (c, s, 0.0), (x, y, height)
+    return T
+
+
+def planar(x: float, y: float, yaw: float) -> np.ndarray:
+    """(4, 4) transform of a frame at (x, y, 0) rotated by yaw about z."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    T = np.eye(4)
+    T[:2, :2], T[:2, 3] = [[c, -s], [s, c]], (x, y)
+    return T
+
+
+class ProceduralWorld(World):
+    """Seeded multi-room houses, a Habitat ObjectNav rig, Habitat ObjectNav scoring."""
+
+    is_simulator = True
+
+    def __init__(self, settings: ProceduralSettings | None = None):
+        self.settings = settings or ProceduralSettings()
+        s = self.settings
+        self.camera = CameraIntrinsics.from_hfov(s.width, s.height, s.hfov_deg, s.depth_min, s.depth_max)
+        self._scenes: dict[str, Scene] = {}
+        self._set: ObjectNavSet | None = None
+        self._ep: dict[str, Any] | None = None
+
+    # ---------------------------------------------------------------- scenes and episodes
+    def scene(self, scene_id: str) -> Scene:
+        """The loaded house of ``scene_id`` (a JSON spec beside the episode file, or regenerated from its seed)."""
+        if scene_id not in self._scenes:
+            s = self.settings
+            house = None
+            if s.episodes_file:
+                spec = Path(s.episodes_file).parent / "scenes" / Path(scene_id).name
+                if spec.is_file():
+                    house = House.load(spec)
+            if house is None:
+                m = _SCENE_RE.search(scene_id)
+                if m is None:
+                    raise ValueError(f"scene '{scene_id}' is not a procedural house (expected .../seed<N>/house<K>.house.json)")
+                gen = (self._set.extra.get("aecnav", {}) if self._set else {}) or {}
+                house = generate_house(int(m.group(1)), int(m.group(2)), gen.get("min_rooms", s.min_rooms), gen.get("max_rooms", s.max_rooms))
+            self._scenes[scene_id] = Scene(house, scene_id, s.nav_cell_m, s.agent_radius, s.agent_height, s.camera_height,
+                                           s.viewpoint_radius, s.render_threads)
+        return self._scenes[scene_id]
+
+    def episode_set(self) -> ObjectNavSet:
+        """The configured set: read from ``episodes_file``, or generated from ``seed`` (cached)."""
+        if self._set is None:
+            s = self.settings
+            if s.episodes_file:
+                self._set = read_objectnav(s.episodes_file)
+                for key, goals in self._set.goals_by_category.items():
+                    for e in self._set.episodes:
+                        if goals_key(e.scene_id, e.object_category) == key:
+                            self.scene(e.scene_id).set_goals(e.object_category, goals)
+                            break
+            else:
+                scenes = [self.scene(scene_id_for(s.seed, i)) for i in range(s.num_scenes)]
+                self._set = build_set(scenes, s)
+        return self._set
+
+    def episodes(self) -> list[EpisodeSpec]:
+        return list(self.episode_set().episodes)
+
+    def write_episodes(self, path: str | Path, shards: bool = False) -> Path:
+        """Write the set as Habitat ObjectNav json.gz, plus each house's JSON spec under ``scenes/`` beside it."""
+        path = Path(path)
+        data = self.episode_set()
+        for scene_id in sorted({e.scene_id for e in data.episodes}):
+            self.scene(scene_id).house.save(path.parent / "scenes" / Path(scene_id).name)
+        return write_objectnav(path, data, shards=shards)
+
+    # ---------------------------------------------------------------- episode
+    def reset(self, episode: EpisodeSpec, seed: int) -> Observation:
+        scene = self.scene(episode.scene_id)
+        self.episode_set()
+        x, y = float(episode.start_position[0]), float(episode.start_position[1])
+        if not scene.nav.is_navigable(np.array([x, y])):
+            raise ValueError(f"episode {episode.episode_id}: start ({x:.2f}, {y:.2f}) is not navigable in {episode.scene_id}")
+        goal_ids = [g.object_id for g in scene.goals(episode.object_category)]
+        self._ep = {
+            "spec": episode, "scene": scene, "xy": np.array([x, y]), "yaw": float(episode.start_yaw_rad), "steps": 0,
+            "path": 0.0, "collisions": 0, "stopped": False, "t": 0.0, "goal_ids": goal_ids, "goal_px_max": 0,
+            "ep_from_house": np.linalg.inv(planar(x, y, float(episode.start_yaw_rad))),
+        }
+        self._ep["start_geo"] = scene.geodesic(episode.object_category, self._ep["xy"])
+        return self._observe()
+
+    def _observe(self) -> Observation:
+        ep, s = self._ep, self.settings
+        scene: Scene = ep["scene"]
+        T_house = cam_pose(ep["xy"][0], ep["xy"][1], ep["yaw"], s.camera_height)
+        out = scene.renderer.render(self.camera, T_house)
+        if ep["goal_ids"]:
+            ep["goal_px_max"] = max(ep["goal_px_max"], int(np.isin(out["instance_ids"][::4, ::4], ep["goal_ids"]).sum()) * 16)
+        extra = {"room_ids": out["room_ids"], "room_types": {r.id: r.type for r in scene.house.rooms},
+                 "goal_instance_ids": list(ep["goal_ids"]), "episode_from_house": ep["ep_from_house"].copy(),
+                 "room_id": int(scene.house.room_at(ep["xy"]))}
+        truth = Truth(out["instance_ids"], scene.categories, extra)
+        return Observation(out["rgb"], out["depth_m"], self.camera, ep["ep_from_house"] @ T_house, ep["t"], truth)
+
+    def _try_move(self, d_xy: np.ndarray) -> bool:
+        ep = self._ep
+        target = ep["xy"] + d_xy
+        if ep["scene"].nav.segment_free(ep["xy"], target):
+            ep["path"] += float(np.linalg.norm(d_xy))
+            ep["xy"] = target
+            return True
+        return False
+
+    def act(self, command: Command) -> Observation:
+        ep, s = self._ep, self.settings
+        if ep is None:
+            raise RuntimeError("act() before reset(): start an episode first")
+        if ep["stopped"]:
+            return self._observe()
+        ep["steps"] += 1
+        if isinstance(command, VelocityCommand):
+            n = max(1, int(math.ceil(command.duration_s / VELOCITY_SUBSTEP_S)))
+            dt, hit = command.duration_s / n, False
+            for _ in range(n):
+                ep["yaw"] += command.wz_radps * dt
+                c, si = math.cos(ep["yaw"]), math.sin(ep["yaw"])
+                d = np.array([c * command.vx_mps - si * command.vy_mps, si * command.vx_mps + c * command.vy_mps]) * dt
+                if np.any(d != 0) and not self._try_move(d):
+                    hit = True  # blocked: no sliding, the rotation still happens
+            ep["collisions"] += int(hit)
+            ep["t"] += command.duration_s
+        else:
+            a = Action(int(command))
+            if a == Action.MOVE_FORWARD:
+                d = s.forward_step_m * np.array([math.cos(ep["yaw"]), math.sin(ep["yaw"])])
+                if not self._try_move(d):
+                    ep["collisions"] += 1
+            elif a == Action.TURN_LEFT:
+                ep["yaw"] += math.radians(s.turn_deg)
+            elif a == Action.TURN_RIGHT:
+                ep["yaw"] -= math.radians(s.turn_deg)
+            else:
+                ep["stopped"] = True
+            ep["t"] += s.action_duration_s
+        ep["yaw"] = math.remainder(ep["yaw"], 2 * math.pi)
+        return self._observe()
+
+    def metrics(self) -> dict[str, Any]:
+        """Habitat's ObjectNav measures plus diagnostics (see the module docstring for frames)."""
+        ep, s = self._ep, self.settings
+        if ep is None:
+            return {}
+        scene: Scene = ep["scene"]
+        cat = ep["spec"].object_category
+        d_t = scene.geodesic(cat, ep["xy"])
+        L, P = ep["start_geo"], ep["path"]
+        success = bool(ep["stopped"] and d_t < s.success_distance)
+        denom = max(L, P)
+        spl = (L / denom if denom > 0 else 1.0) if success else 0.0
+        soft = max(0.0, 1.0 - d_t / L) if L > 0 and math.isfinite(d_t) else float(success)
+        soft_spl = soft * (L / denom if denom > 0 else 1.0)
+        near_cat, near_id = scene.nearest_instance(ep["xy"], NEAR_CATEGORY_M) if ep["stopped"] else (None, None)
+        return {
+            "success": success, "spl": float(spl), "soft_spl": float(soft_spl), "distance_to_goal": float(d_t),
+            "path_length": float(P), "steps": int(ep["steps"]), "collisions": int(ep["collisions"]),
+            "geodesic_start_to_goal": float(L), "stopped": bool(ep["stopped"]), "stopped_near_category": near_cat,
+            "stopped_near_instance": near_id, "goal_pixels_max": int(ep["goal_px_max"]),
+        }
+
+    # ---------------------------------------------------------------- ground truth for drawing
+    def goal_positions(self) -> np.ndarray:
+        """(K, 3) centres of the current episode's goal instances, episode frame (the frame of the observations)."""
+        ep = self._ep
+        goals = ep["scene"].goals(ep["spec"].object_category)
+        pts = np.array([g.position for g in goals], float).reshape(-1, 3)
+        return pts @ ep["ep_from_house"][:3, :3].T + ep["ep_from_house"][:3, 3]
+
+    def view_points(self) -> np.ndarray:
+        """(V, 2) view points of the current episode's goals, episode frame."""
+        ep = self._ep
+        vps = [g.view_points for g in ep["scene"].goals(ep["spec"].object_category)]
+        pts = np.concatenate(vps) if vps else np.zeros((0, 3))
+        return (pts @ ep["ep_from_house"][:3, :3].T + ep["ep_from_house"][:3, 3])[:, :2]
+
+    def agent_pose_house(self) -> tuple[float, float, float]:
+        """(x, y, yaw) of the agent in the house frame."""
+        return float(self._ep["xy"][0]), float(self._ep["xy"][1]), float(self._ep["yaw"])
+
+    def close(self) -> None:
+        self._scenes.clear()
+        self._ep = None
