@@ -137,7 +137,6 @@ def test_missing_mobile_sam_weights_name_them(monkeypatch):
 
 
 @needs_mobile_sam
-@pytest.mark.slow
 def test_mobile_sam_vit_t_masks_boxes_at_image_resolution():
     from aecnav_plugins.detectors.yolo_mobilesam.segmenter import MobileSamSegmenter
 
