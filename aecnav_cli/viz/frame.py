@@ -89,7 +89,7 @@ def render_left(rec: dict[str, Any], header: dict[str, Any]) -> np.ndarray:
             if len(xs):
                 label = f"g{det.get('goal_score', 0):.2f} c{det.get('confuser_score', 0):.2f}"
                 label += f" #{cid}" if cid is not None else " (dropped)"
-                P.text(img, label, (int(xs.min()), max(int(ys.min()) - 4, 12)), P.STATUS[status], scale=0.4)
+                P.label(img, label, (int(xs.min()) + 3, max(int(ys.min()) - 5, 14)), P.STATUS[status], scale=0.4)
 
     gate = rec.get("gate") or {}
     is_open, ps, tau = gate.get("open"), gate.get("patch_score"), gate.get("tau_gate", header.get("tau_gate"))
@@ -105,7 +105,7 @@ def render_left(rec: dict[str, Any], header: dict[str, Any]) -> np.ndarray:
     cv2.rectangle(img, (4, 4), (14 + tw, 12 + th), colour, -1)
     cv2.putText(img, badge, (9, 8 + th), P.FONT, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
     if rec.get("scene_score") is not None:
-        P.text(img, f"scene {rec['scene_score']:.3f}", (6, H - 8), P.TEXT, scale=0.4)
+        P.label(img, f"scene score {rec['scene_score']:.3f}", (8, H - 8), P.TEXT, scale=0.4)
     return img
 
 

@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 
 BACKGROUND = (18, 18, 22)
-UNKNOWN = (52, 52, 60)
-EXPLORED = (92, 92, 100)
+UNKNOWN = (44, 44, 52)
+EXPLORED = (120, 120, 128)
 OBSTACLE = (232, 232, 232)
 VALUE_CMAP = cv2.COLORMAP_INFERNO
 PATCH_CMAP = cv2.COLORMAP_JET
@@ -45,3 +45,12 @@ def utility_colour(level: float) -> tuple[int, int, int]:
     """Frontier colour for a utility normalised to [0, 1]."""
     t = min(max(float(level), 0.0), 1.0)
     return tuple(int(round(a + (b - a) * t)) for a, b in zip(UTILITY_LOW, UTILITY_HIGH))
+
+
+def label(img: np.ndarray, s: str, org: tuple[int, int], colour: tuple[int, int, int], scale: float = 0.42,
+          box: tuple[int, int, int] = (0, 0, 0)) -> None:
+    """Text on a filled box, baseline-left at ``org``, in place (crisper than an outline at small sizes)."""
+    (tw, th), base = cv2.getTextSize(s, FONT, scale, 1)
+    x, y = int(org[0]), int(org[1])
+    cv2.rectangle(img, (x - 3, y - th - 3), (x + tw + 3, y + base), box, -1)
+    cv2.putText(img, s, (x, y), FONT, scale, colour, 1, cv2.LINE_AA)

@@ -30,7 +30,9 @@ from aecnav_cli.viz.frame import render_frame, render_layout
 from aecnav_cli.viz.video import Mp4Writer, have_ffmpeg, write_gif
 
 MAP_MARGIN_CELLS = 10
-"""The map crop is the maps' touched bounds plus this margin."""
+"""The map crop is the box of explored cells (and goal instances) plus this margin."""
+MIN_VALUE_SPAN = 0.05
+"""The value heat layer spans at least this much score (cosine units), so noise on a flat map stays dark."""
 MAX_FRONTIER_CELLS = 300
 """Frontier segments are stored with at most this many cells (evenly subsampled)."""
 MAX_CLUSTER_CELLS = 600
@@ -48,6 +50,14 @@ def _subsample(a: np.ndarray, n: int) -> np.ndarray:
 
 def _ints(a: Any) -> list:
     return np.asarray(a, np.int64).tolist()
+
+
+def _goals_xy(goals: Any) -> np.ndarray | None:
+    """(G, 2) float64 from a (G, 2) or (G, 3) array, or None."""
+    if goals is None:
+        return None
+    a = np.asarray(goals, np.float64)
+    return np.zeros((0, 2)) if a.size == 0 else a.reshape(-1, a.shape[-1])[:, :2]
 
 
 def _floats(a: Any, nd: int = 4) -> list:
@@ -102,8 +112,31 @@ def _associate(evidence: Any, detections: list, obs: Observation) -> list[int | 
     return out
 
 
+def map_crop(maps: Any, goal_positions_xy: np.ndarray | None = None) -> tuple[int, int, int, int] | None:
+    """(r0, r1, c0, c1) half-open: the box of explored cells and goal instances plus MAP_MARGIN_CELLS.
+
+    Searches only inside ``maps.bounds`` (the touched window). None before the first map update.
+    """
+    n = maps.cfg.size_cells
+    b0, b1, b2, b3 = (int(x) for x in maps.bounds)
+    if b1 <= b0 or b3 <= b2:
+        return None
+    win = maps.explored[b0:b1, b2:b3]
+    rows, cols = np.flatnonzero(win.any(axis=1)), np.flatnonzero(win.any(axis=0))
+    if rows.size:
+        r0, r1, c0, c1 = b0 + rows[0], b0 + rows[-1] + 1, b2 + cols[0], b2 + cols[-1] + 1
+    else:
+        r0, r1, c0, c1 = b0, b1, b2, b3
+    if goal_positions_xy is not None and len(goal_positions_xy):
+        g = maps.world_to_cell(np.asarray(goal_positions_xy, np.float64).reshape(-1, 2)[:, :2])
+        r0, r1 = min(r0, int(g[:, 0].min())), max(r1, int(g[:, 0].max()) + 1)
+        c0, c1 = min(c0, int(g[:, 1].min())), max(c1, int(g[:, 1].max()) + 1)
+    m = MAP_MARGIN_CELLS
+    return max(r0 - m, 0), min(r1 + m, n), max(c0 - m, 0), min(c1 + m, n)
+
+
 def agent_state(agent: Any, obs: Observation, layout: dict[str, int], detections: list | None,
-                features: Any) -> dict[str, Any]:
+                features: Any, goal_positions_xy: np.ndarray | None = None) -> dict[str, Any]:
     """The drawable state of the agent after its step on ``obs`` (JSON fields and raw arrays)."""
     rec: dict[str, Any] = {}
     snap = agent.snapshot() if hasattr(agent, "snapshot") else {}
@@ -127,22 +160,17 @@ def agent_state(agent: Any, obs: Observation, layout: dict[str, int], detections
     ps = getattr(features, "patch_scores", None) if features is not None else None
     rec["patch_scores"] = None if ps is None else np.asarray(ps, np.float16).astype(np.float32)
 
-    # Maps, cropped to the touched bounds plus a margin.
+    # Maps, cropped to the explored cells (and the goal instances) plus a margin.
     maps = agent.maps
-    n = maps.cfg.size_cells
-    b = tuple(int(x) for x in maps.bounds)
-    if b[1] > b[0] and b[3] > b[2]:
-        m = MAP_MARGIN_CELLS
-        crop = (max(b[0] - m, 0), min(b[1] + m, n), max(b[2] - m, 0), min(b[3] + m, n))
+    crop = map_crop(maps, goal_positions_xy)
+    if crop is not None:
         r0, r1, c0, c1 = crop
         valued = maps.confidence[r0:r1, c0:c1] > 0
         val = maps.value[r0:r1, c0:c1]
         lo, hi = (float(val[valued].min()), float(val[valued].max())) if valued.any() else (0.0, 0.0)
+        hi = max(hi, lo + MIN_VALUE_SPAN)  # a flat value map stays flat instead of amplifying float noise
         q = np.zeros(val.shape, np.uint8)
-        if hi > lo:
-            q[valued] = np.round((val[valued] - lo) / (hi - lo) * 255.0).astype(np.uint8)
-        elif valued.any():
-            q[valued] = 255
+        q[valued] = np.round(np.clip((val[valued] - lo) / (hi - lo), 0.0, 1.0) * 255.0).astype(np.uint8)
         rec["map"] = {"crop": list(crop), "value_range": [round(lo, 6), round(hi, 6)]}
         rec["map_obstacles"] = maps.obstacles[r0:r1, c0:c1].copy()
         rec["map_explored"] = maps.explored[r0:r1, c0:c1].copy()
@@ -238,7 +266,8 @@ class EpisodeRecorder:
         """Record the agent's state after it decided ``action`` on ``obs`` at ``step``.
 
         stage_ms: this step's milliseconds per stage (sensing included, when the runner has it);
-        goal_positions_xy: (G, 2) world metres of the goal instances (ground truth) or None.
+        goal_positions_xy: (G, 2) (or (G, 3), z ignored) world metres of the goal instances (ground
+        truth), or None.
         """
         if self._closed:
             raise RuntimeError("EpisodeRecorder.add_step after close()")
@@ -247,7 +276,8 @@ class EpisodeRecorder:
         assert self.header is not None and self._writer is not None
         layout = self.header["render"]
         features, detections = self._perception(agent)
-        rec = agent_state(agent, obs, layout, detections, features)
+        goals = _goals_xy(goal_positions_xy)
+        rec = agent_state(agent, obs, layout, detections, features, goals)
         rgb = cv2.resize(np.asarray(obs.rgb, np.uint8), (layout["left_w"], layout["panel_h"]), interpolation=cv2.INTER_AREA)
         rec["rgb"], jpeg = S.jpeg_roundtrip(rgb)
         name = getattr(action, "name", None) or str(action)
@@ -259,7 +289,7 @@ class EpisodeRecorder:
             step=int(step), action=name, stamp_s=round(float(obs.stamp_s), 4),
             stage_ms={k: round(float(v), 3) for k, v in stage_ms.items()},
             pose={"xy": xy, "yaw": round(float(obs.yaw_rad), 5)},
-            goals_xy=_floats(np.asarray(goal_positions_xy, np.float64).reshape(-1, 2)) if goal_positions_xy is not None else [],
+            goals_xy=_floats(goals) if goals is not None else [],
         )
         self._writer.append(rec, jpeg)
         # Draw from exactly what a replay reads back (JSON-cleaned fields, decoded arrays).

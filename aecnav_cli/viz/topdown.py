@@ -108,9 +108,10 @@ def _base_layer(rec: dict[str, Any]) -> np.ndarray:
     img[expl] = P.EXPLORED
     val, valued = rec.get("map_value"), rec.get("map_valued")
     if val is not None and valued is not None:
-        heat = cv2.applyColorMap(val, P.VALUE_CMAP)[..., ::-1]
+        # The lowest quarter of inferno is near black: start above it so explored never reads as unknown.
+        heat = cv2.applyColorMap((64 + (val.astype(np.uint16) * 3) // 4).astype(np.uint8), P.VALUE_CMAP)[..., ::-1]
         sel = valued & expl
-        img[sel] = (0.45 * img[sel] + 0.55 * heat[sel]).astype(np.uint8)
+        img[sel] = (0.4 * img[sel] + 0.6 * heat[sel]).astype(np.uint8)
     img[obst] = P.OBSTACLE
     return img
 
@@ -228,5 +229,5 @@ def render_topdown(rec: dict[str, Any], header: dict[str, Any], size_px: int) ->
 
     lo, hi = (m.get("value_range") or [0.0, 0.0])[:2]
     width_m = view.shape_cells[1] * view.cell_size
-    P.text(panel, f"value {lo:.2f}..{hi:.2f}   {width_m:.1f} m wide", (6, size_px - 8), P.TEXT, scale=0.38)
+    P.label(panel, f"value {lo:.2f}..{hi:.2f}   {width_m:.1f} m wide", (8, size_px - 8), P.TEXT, scale=0.38)
     return panel
