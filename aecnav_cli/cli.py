@@ -171,6 +171,165 @@ def check(
         raise typer.Exit(1)
 
 
+# --- run, ablate, report ------------------------------------------------------------------------
+
+
+@app.command()
+def run(
+    config: Optional[Path] = typer.Option(None, "--config", "-c", help="run config YAML (e.g. configs/default.yaml)"),
+    overrides: Optional[List[str]] = SetOption,
+    episodes: Optional[int] = typer.Option(None, "--episodes", "-n", help="run the first N episodes (= --set run.episodes=N)"),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="results folder (default: results/<timestamp>)"),
+    resume: Optional[Path] = typer.Option(None, "--resume", help="continue the run in this folder: only episodes not yet in it"),
+    workers: Optional[int] = typer.Option(None, "--workers", "-w", help="parallel worker processes (= --set run.workers=N)"),
+    record: bool = typer.Option(False, "--record", help="write a video and a step log per episode (= --set run.record=true)"),
+    record_frames: Optional[Path] = typer.Option(None, "--record-frames", help="write the frames (.npz, for benchmarks/step_latency.py) of the episode; a folder for several"),
+) -> None:
+    """Run the configured episodes and print SR, SPL, soft SPL, DTG, steps, latency per stage, failure causes."""
+    from aecnav_cli.bench.benchmark import default_out_dir, format_summary_table, run_benchmark
+    from aecnav_cli.bench.progress import benchmark_progress
+    from aecnav_cli.config import load_config, apply_overrides
+
+    extra = list(overrides or [])
+    if episodes is not None:
+        extra.append(f"run.episodes={episodes}")
+    if workers is not None:
+        extra.append(f"run.workers={workers}")
+    if record:
+        extra.append("run.record=true")
+    if resume is not None:
+        if out is not None and out != resume:
+            raise AecnavError("give either --out or --resume DIR (the run continues in DIR)")
+        out_dir = resume
+        cfg = load_config(config, extra) if config is not None else None
+        if cfg is None and extra:
+            from aecnav_cli.bench.results import read_config_data
+            from aecnav_cli.config import RunConfig
+
+            cfg = apply_overrides(RunConfig.from_data(read_config_data(resume)), extra)
+    else:
+        if config is None:
+            raise AecnavError("no config given; pass --config FILE (e.g. --config configs/default.yaml) or --resume DIR")
+        cfg = load_config(config, extra)
+        out_dir = out or (Path(cfg.run.out) if cfg.run.out else default_out_dir())
+    with benchmark_progress(console) as progress:
+        summary = run_benchmark(cfg, out_dir, resume=resume is not None, progress=progress, record_frames=record_frames)
+    console.print(format_summary_table(summary, title=f"AECNav: {out_dir}"))
+    console.print(f"results: {out_dir}/episodes.jsonl, {out_dir}/summary.json, {out_dir}/config.yaml")
+
+
+@app.command()
+def ablate(
+    config: Path = typer.Option(..., "--config", "-c", help="the base config YAML"),
+    grid: Path = typer.Option(..., "--grid", "-g", help="the grid file (e.g. configs/ablations/quick.yaml)"),
+    overrides: Optional[List[str]] = SetOption,
+    episodes: Optional[int] = typer.Option(None, "--episodes", "-n", help="episodes per variant"),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="ablation folder (default: results/ablate-<timestamp>); rerun to resume"),
+) -> None:
+    """Run every variant of a grid on the same episodes; write table.md, table.csv (and a lambda heatmap)."""
+    from aecnav_cli.bench.ablate import run_ablation
+    from aecnav_cli.bench.benchmark import default_out_dir
+    from aecnav_cli.bench.progress import ablation_progress
+    from aecnav_cli.config import load_config
+
+    cfg = load_config(config, overrides or [])
+    if out is None:
+        stamp = default_out_dir()
+        out = stamp.parent / f"ablate-{stamp.name}"
+    with ablation_progress(console) as progress:
+        table = run_ablation(cfg, grid, episodes=episodes, out_dir=out, progress=progress)
+    console.print(Path(table).read_text())
+    console.print(f"tables: {table}, {Path(table).with_suffix('.csv')}")
+
+
+@app.command()
+def report(result_dir: Path = typer.Argument(..., help="a run or ablation results folder")) -> None:
+    """Write a self-contained report.html (works offline) for a results folder."""
+    from aecnav_cli.bench.report import write_report
+
+    if not result_dir.is_dir():
+        raise AecnavError(f"{result_dir}: no such results folder")
+    console.print(f"report: {write_report(result_dir)}")
+
+
+@app.command()
+def replay(
+    log: Path = typer.Argument(..., help="a recorded episode's step-log folder"),
+    frame: Optional[int] = typer.Option(None, "--frame", help="render only this step, as PNG"),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="the file to write (.mp4, .gif or .png)"),
+) -> None:
+    """Re-render a recorded episode's video, or one frame, from its step log."""
+    from aecnav_cli.viz.replay import replay as do_replay
+
+    console.print(f"wrote {do_replay(log, out=out, frame=frame)}")
+
+
+# --- sim ---------------------------------------------------------------------------------------
+
+sim_app = typer.Typer(help="The embedded procedural simulator.", no_args_is_help=True)
+app.add_typer(sim_app, name="sim")
+
+
+@sim_app.command("preview")
+def sim_preview(
+    seed: int = typer.Option(0, "--seed", help="house set seed"),
+    out: Path = typer.Option(Path("preview"), "--out", "-o", help="folder for rgb.png, depth.png, instances.png, plan.png"),
+    overrides: Optional[List[str]] = typer.Option(None, "--set", help="a procedural-sim setting: field=value; repeatable"),
+) -> None:
+    """Render the start view and the plan of a procedural house with its first episode."""
+    from aecnav_cli.config import _validate, parse_override
+    from aecnav_cli.plugins import get_registry
+
+    spec = get_registry().get("sim", "procedural")
+    fields = {}
+    for text in overrides or []:
+        path, value = parse_override(text)
+        fields[".".join(path)] = value
+    settings = _validate(spec.settings, fields, "sim")
+    from aecnav_plugins.sims.procedural.preview import write_preview
+
+    try:
+        result = write_preview(settings, seed, out)
+    except ValueError as exc:
+        raise AecnavError(str(exc)) from None
+    console.print(result["description"], highlight=False)
+
+
+# --- confusers ---------------------------------------------------------------------------------
+
+confusers_app = typer.Typer(help="Confuser categories per target (the LLM-generated cache).", no_args_is_help=True)
+app.add_typer(confusers_app, name="confusers")
+
+
+@confusers_app.command("generate")
+def confusers_generate(
+    targets: str = typer.Option(..., "--targets", help="comma-separated target names, e.g. 'chair,coffee machine'"),
+    provider: str = typer.Option("openai-compatible", "--provider", help="only 'openai-compatible' (DeepSeek, ollama, vLLM, OpenAI...)"),
+    base_url: str = typer.Option(..., "--base-url", envvar="AECNAV_LLM_BASE_URL", help="API root, e.g. http://localhost:11434/v1"),
+    model: str = typer.Option(..., "--model", envvar="AECNAV_LLM_MODEL", help="model name at that endpoint"),
+    api_key_env: str = typer.Option("OPENAI_API_KEY", "--api-key-env", help="environment variable holding the API key (unset = none)"),
+    cache: Optional[Path] = typer.Option(None, "--cache", help="confuser cache file (default: configs/confusers.json)"),
+    overwrite: bool = typer.Option(False, "--overwrite", help="replace targets already in the cache"),
+) -> None:
+    """Ask an LLM for up to three visually similar categories per target and merge them into the cache."""
+    import os
+
+    from aecnav_cli.confusers_llm import generate_confusers, merge_generated
+
+    if provider != "openai-compatible":
+        raise AecnavError(f"--provider {provider}: unknown; use 'openai-compatible' (any endpoint with /chat/completions)")
+    names = [t.strip() for t in targets.split(",") if t.strip()]
+    try:
+        generated = generate_confusers(names, base_url=base_url, model=model, api_key=os.environ.get(api_key_env))
+    except ValueError as exc:
+        raise AecnavError(str(exc)) from None
+    table, changed = merge_generated(generated, model=model, path=cache, overwrite=overwrite)
+    for target, confusers in generated.items():
+        mark = "" if target in changed else " (kept the cached entry; --overwrite replaces it)"
+        console.print(f"{target}: {', '.join(confusers) or '-'}{mark}", highlight=False)
+    console.print(f"cache: {table.path}")
+
+
 def main() -> None:
     """Console-script entry point: user errors print one line and exit 2, no traceback."""
     try:
