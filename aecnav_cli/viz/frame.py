@@ -22,6 +22,7 @@ from aecnav_cli.viz.topdown import cluster_status, render_topdown
 
 DEFAULT_PANEL_H = 384
 DEFAULT_CAPTION_H = 60
+BADGE_W = 300  # labels left of this x stay below the gate badge
 STAGE_ORDER = ("sensing", "perception", "evidence", "mapping", "planning", "scheduling")
 
 
@@ -89,7 +90,10 @@ def render_left(rec: dict[str, Any], header: dict[str, Any]) -> np.ndarray:
             if len(xs):
                 label = f"g{det.get('goal_score', 0):.2f} c{det.get('confuser_score', 0):.2f}"
                 label += f" #{cid}" if cid is not None else " (dropped)"
-                P.label(img, label, (int(xs.min()) + 3, max(int(ys.min()) - 5, 14)), P.STATUS[status], scale=0.4)
+                (tw, _), _ = cv2.getTextSize(label, P.FONT, 0.4, 1)
+                x = min(int(xs.min()) + 3, W - tw - 4)
+                y = max(int(ys.min()) - 5, 42 if x < BADGE_W else 14)  # keep clear of the gate badge
+                P.label(img, label, (x, y), P.STATUS[status], scale=0.4)
 
     gate = rec.get("gate") or {}
     is_open, ps, tau = gate.get("open"), gate.get("patch_score"), gate.get("tau_gate", header.get("tau_gate"))
@@ -118,6 +122,9 @@ def caption_lines(rec: dict[str, Any], header: dict[str, Any]) -> list[str]:
     ms = rec.get("stage_ms") or {}
     names = [s for s in STAGE_ORDER if s in ms] + sorted(k for k in ms if k not in STAGE_ORDER)
     line2 = "ms  " + "  ".join(f"{n} {float(ms[n]):.1f}" for n in names) if names else "ms  -"
+    gate = rec.get("gate") or {}
+    if gate.get("calls"):
+        line2 += f"     gate skipped {gate.get('skips', 0)}/{gate['calls']}"
     clusters = rec.get("clusters") or []
     if clusters:
         top = max(clusters, key=lambda c: float(c.get("belief", 0.0)))

@@ -11,13 +11,13 @@ EXPLORED = (120, 120, 128)
 OBSTACLE = (232, 232, 232)
 VALUE_CMAP = cv2.COLORMAP_INFERNO
 PATCH_CMAP = cv2.COLORMAP_JET
-RAY = (150, 150, 210)
+RAY = (170, 170, 230)
 FRONTIER_PATH = (120, 190, 255)
 UTILITY_LOW = (60, 70, 190)
 UTILITY_HIGH = (0, 255, 255)
 """Frontier cells are coloured from UTILITY_LOW (lowest utility of the step) to UTILITY_HIGH (highest)."""
 PLAN_PATH = (255, 255, 255)
-CHOSEN = (255, 255, 255)
+CHOSEN = (0, 255, 255)
 COMMITTED = (255, 255, 255)
 GOAL_TRUTH = (255, 0, 255)
 TRAJECTORY = (255, 150, 40)
@@ -54,3 +54,15 @@ def label(img: np.ndarray, s: str, org: tuple[int, int], colour: tuple[int, int,
     x, y = int(org[0]), int(org[1])
     cv2.rectangle(img, (x - 3, y - th - 3), (x + tw + 3, y + base), box, -1)
     cv2.putText(img, s, (x, y), FONT, scale, colour, 1, cv2.LINE_AA)
+
+
+def label_inside(img: np.ndarray, s: str, anchor: tuple[int, int], colour: tuple[int, int, int], scale: float = 0.38,
+                 min_y: int = 14) -> None:
+    """Outlined text right of and above ``anchor``, moved left/down so that it stays inside ``img``."""
+    (tw, th), _ = cv2.getTextSize(s, FONT, scale, 1)
+    x, y = int(anchor[0]) + 6, int(anchor[1]) - 6
+    if x + tw > img.shape[1] - 2:
+        x = int(anchor[0]) - 6 - tw
+    x = max(2, x)
+    y = min(max(y, min_y, th + 2), img.shape[0] - 4)
+    text(img, s, (x, y), colour, scale)

@@ -180,8 +180,10 @@ def render_topdown(rec: dict[str, Any], header: dict[str, Any], size_px: int) ->
 
     # Paths: the chosen frontier's BFS path and the controller's current plan, then viewpoint rays.
     rays = _rays(view, rec, header)
-    if rays:
-        cv2.polylines(panel, [_ipts(r) for r in rays], False, P.RAY, 1, cv2.LINE_AA)
+    if rays:  # half-transparent: many rays would otherwise hide the map under them
+        layer = panel.copy()
+        cv2.polylines(layer, [_ipts(r) for r in rays], False, P.RAY, 1, cv2.LINE_AA)
+        cv2.addWeighted(layer, 0.55, panel, 0.45, 0.0, dst=panel)
     for key, colour, width in (("frontier_path", P.FRONTIER_PATH, 1), ("plan_path", P.PLAN_PATH, 2)):
         path = np.asarray(rec.get(key) or [], np.float64).reshape(-1, 2)
         if len(path) > 1:
@@ -205,7 +207,7 @@ def render_topdown(rec: dict[str, Any], header: dict[str, Any], size_px: int) ->
             u, v = (int(x) for x in np.round(view.world_to_px(np.asarray(c["centroid_xy"]))))
             if c.get("committed"):
                 cv2.circle(panel, (u, v), 9, P.COMMITTED, 2, cv2.LINE_AA)
-            P.text(panel, f"#{c['id']} {float(c.get('belief', 0.0)):+.1f}", (u + 6, v - 6), colour, scale=0.38)
+            P.label_inside(panel, f"#{c['id']} {float(c.get('belief', 0.0)):+.1f}", (u, v), colour)
 
     # Goal instances (ground truth) as rings, the trajectory, its start and the agent.
     for g in np.asarray(rec.get("goals_xy") or [], np.float64).reshape(-1, 2):

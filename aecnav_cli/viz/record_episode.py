@@ -1,0 +1,110 @@
+"""Record one episode of a config, outside a benchmark run: the step log, the video, a chosen frame.
+
+    python -m aecnav_cli.viz.record_episode configs/default.yaml --episode 0 --steps 120 \\
+        --out /tmp/rec --frame 60 --png docs/img/frame.png [--set nav.gate.tau_gate=0.1 ...]
+
+Backends and the agent are built exactly as the episode runner builds them
+(:class:`aecnav_cli.bench.runner.EpisodeRunner`); this module only drives the loop with an
+:class:`~aecnav_cli.viz.recorder.EpisodeRecorder` attached. Goal instances come from the world's
+``goal_positions()`` when it has one (the procedural world does).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from aecnav_cli.errors import AecnavError
+from aecnav_cli.kinds import Action
+
+
+def record_one(cfg: Any, out_dir: Path, *, episode: int | str = 0, max_steps: int | None = None,
+               video: bool = True, fps: int = 4, registry: Any = None) -> dict[str, Any]:
+    """Run and record one episode of ``cfg``; returns ``{"log", "video", "steps", "metrics", "record_ms_median"}``.
+
+    episode: index into the config's episode set, or an episode id. max_steps: cut the episode
+    short (default: the config's step budget).
+    """
+    import numpy as np
+
+    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.viz.recorder import EpisodeRecorder
+
+    with EpisodeRunner(cfg, registry=registry) as runner:
+        specs = runner.episodes()
+        if isinstance(episode, int) or str(episode).isdigit():
+            i = int(episode)
+            if not 0 <= i < len(specs):
+                raise AecnavError(f"episode index {i} is out of range: the config has {len(specs)} episodes")
+            spec = specs[i]
+        else:
+            matches = [s for s in specs if s.episode_id == episode]
+            if not matches:
+                raise AecnavError(f"no episode with id {episode!r} in the config's episode set")
+            spec = matches[0]
+        world, agent = runner.world, runner.agent
+        budget = int(max_steps if max_steps is not None else cfg.nav.control.max_steps)
+        t = time.perf_counter()
+        obs = world.reset(spec, 0)
+        sensing_ms = (time.perf_counter() - t) * 1e3
+        agent.reset(spec.object_category, 0)
+        goals = world.goal_positions() if hasattr(world, "goal_positions") else None
+        rec = EpisodeRecorder(Path(out_dir), spec.episode_id, video=video, fps=fps)
+        record_ms: list[float] = []
+        steps = 0
+        try:
+            while steps < budget:
+                action = agent.step(obs)
+                stage = {"sensing": sensing_ms}
+                stage.update({k: v[-1] for k, v in agent.timings_ms.items() if len(v)})
+                t = time.perf_counter()
+                rec.add_step(steps, obs, agent, action, stage, goals)
+                record_ms.append((time.perf_counter() - t) * 1e3)
+                steps += 1
+                t = time.perf_counter()
+                obs = world.act(action)
+                sensing_ms = (time.perf_counter() - t) * 1e3
+                if action == Action.STOP:
+                    break
+        finally:
+            paths = rec.close()
+        return {**paths, "steps": steps, "metrics": dict(world.metrics()),
+                "record_ms_median": float(np.median(record_ms)) if record_ms else None}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry (see the module docstring)."""
+    ap = argparse.ArgumentParser(prog="python -m aecnav_cli.viz.record_episode", description=__doc__.splitlines()[0])
+    ap.add_argument("config", type=Path)
+    ap.add_argument("--episode", default="0", help="index into the episode set, or an episode id")
+    ap.add_argument("--steps", type=int, default=None, help="stop after this many steps")
+    ap.add_argument("--out", type=Path, required=True, help="folder for the step log and the video")
+    ap.add_argument("--no-video", action="store_true")
+    ap.add_argument("--frame", type=int, default=None, help="also render this step as PNG (default: the last)")
+    ap.add_argument("--png", type=Path, default=None, help="where to write that frame")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], help="dotted.path=value override")
+    args = ap.parse_args(argv)
+    try:
+        from aecnav_cli.config import load_config
+        from aecnav_cli.viz import steplog
+        from aecnav_cli.viz.replay import replay
+
+        cfg = load_config(args.config, args.overrides)
+        out = record_one(cfg, args.out, episode=args.episode, max_steps=args.steps, video=not args.no_video)
+        print(f"steps {out['steps']}  log {out['log']}  video {out.get('video')}  "
+              f"recording ms/step (median) {out['record_ms_median'] or 0:.1f}  metrics {out['metrics']}")
+        if args.png is not None or args.frame is not None:
+            last = steplog.read_lines(out["log"])[-1]["step"]
+            frame = args.frame if args.frame is not None else last
+            print("frame", replay(out["log"], out=args.png, frame=frame))
+    except AecnavError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
