@@ -20,7 +20,8 @@ Stages, each timed per frame with perf_counter:
     mapping   TopDownMaps.integrate
     evidence  Evidence.update with no detections (gate closed: the miss path)
     planning  Explorer.best_frontier + Controller.toward (toward the chosen frontier)
-The camera follows the recorded poses, not the controller. Prints a table, then one JSON line:
+The camera follows the recorded poses, not the controller (whose collision memory is cleared
+before each frame, untimed). Prints a table, then one JSON line:
 ``{"frames", "stages": {name: {"median_ms", "p95_ms"}}, "total_median_ms", "total_p95_ms", ...}``
 with total = evidence + mapping + planning per frame. The first ``--warmup`` frames (default 3;
 they include numba's compile or cache load) are left out of the statistics.
@@ -71,6 +72,9 @@ def run(frames: dict, size_cells: int = 1000, warmup: int = 3) -> dict:
             depth_m=frames["depth"][i], camera=cam, pose_world_from_cam=pose, stamp_s=float(i),
         )
         xy, yaw = obs.position_xy, obs.yaw_rad
+        # The recorded camera does not follow the controller's actions, which the controller would
+        # read as collisions; forget them (untimed) so that it plans as on a free run.
+        controller.reset()
         t0 = time.perf_counter()
         if evidence is not None:
             evidence.update([], obs, gate_open=False)

@@ -171,3 +171,92 @@ def count_new_cells(explored, obstacles, viewpoints, half_fov_rad, step_rad, ran
                     stamp[r, c] = stamp_id
                     count += 1
     return count
+
+
+@nb.njit(cache=True, nogil=True)
+def project_depth(depth, stride, fx, fy, cx, cy, R, t, floor_z, h_min, h_max, d_max, cell, half, origin_rc, obstacles, col_range):
+    """Back-project strided depth pixels; mark obstacle cells and each column's floor-plane reach.
+
+    depth: (H, W) float32 metres, 0 = invalid; R (3, 3), t (3,): world-from-camera; points with
+    height over ``floor_z`` in [h_min, h_max] mark ``obstacles`` ((h, w) bool window whose cell
+    (0, 0) is global ``origin_rc``; global cell = floor(xy / cell) + half). col_range: (W // stride
+    rounded up,) float64 out, the largest horizontal distance of a valid point per strided column.
+    """
+    H, W = depth.shape
+    oh, ow = obstacles.shape
+    for j in range(0, W, stride):
+        xn = (j - cx) / fx
+        best = 0.0
+        for i in range(0, H, stride):
+            d = depth[i, j]
+            if not (d > 0.0 and d < d_max):
+                continue
+            yn = (i - cy) / fy
+            px = xn * d
+            py = yn * d
+            wx = R[0, 0] * px + R[0, 1] * py + R[0, 2] * d
+            wy = R[1, 0] * px + R[1, 1] * py + R[1, 2] * d
+            wz = R[2, 0] * px + R[2, 1] * py + R[2, 2] * d + t[2]
+            horiz = math.sqrt(wx * wx + wy * wy)
+            if horiz > best:
+                best = horiz
+            hgt = wz - floor_z
+            if hgt >= h_min and hgt <= h_max:
+                r = int(math.floor((wy + t[1]) / cell)) + half - origin_rc[0]
+                c = int(math.floor((wx + t[0]) / cell)) + half - origin_rc[1]
+                if r >= 0 and r < oh and c >= 0 and c < ow:
+                    obstacles[r, c] = True
+        col_range[j // stride] = best
+
+
+@nb.njit(cache=True, nogil=True)
+def path_gains(explored, obstacles, clear, origin_r, origin_c, viewpoints, offsets, half_fov_rad, step_rad, range_cells, stamp, stamp_id0):
+    """G(f) for many frontiers at once; the same counts as `count_new_cells` on the whole map.
+
+    explored, obstacles: (h, w) bool crop whose cell (0, 0) is global (origin_r, origin_c); cells
+    outside the crop are unknown. clear: (h, w) float32, distance in cells from each cell's centre to
+    the nearest centre of a cell that is not explored free; rays leap through explored free space by
+    it (sphere tracing), skipping no unknown cell and no obstacle. viewpoints: (V, 3) global (row,
+    col, heading); frontier i owns ``viewpoints[offsets[i]:offsets[i + 1]]`` and stamp id
+    stamp_id0 + i in ``stamp`` ((N, N) int32, the whole map). Returns (F,) int64.
+    """
+    h, w = explored.shape
+    n_r, n_c = stamp.shape
+    n_f = offsets.shape[0] - 1
+    out = np.zeros(n_f, np.int64)
+    n_rays = int(math.floor(2.0 * half_fov_rad / step_rad + 1e-6)) + 1
+    start = -0.5 * (n_rays - 1) * step_rad
+    t_max = 0.5 * int(range_cells * 2.0)
+    for f in range(n_f):
+        sid = stamp_id0 + f
+        count = 0
+        for v in range(offsets[f], offsets[f + 1]):
+            r0 = viewpoints[v, 0] + 0.5
+            c0 = viewpoints[v, 1] + 0.5
+            for k in range(n_rays):
+                a = viewpoints[v, 2] + start + k * step_rad
+                dr = math.sin(a)
+                dc = math.cos(a)
+                t = 0.5
+                while t <= t_max:
+                    r = int(math.floor(r0 + t * dr))
+                    c = int(math.floor(c0 + t * dc))
+                    if r < 0 or r >= n_r or c < 0 or c >= n_c:
+                        break
+                    lr = r - origin_r
+                    lc = c - origin_c
+                    inside = lr >= 0 and lr < h and lc >= 0 and lc < w
+                    if inside and obstacles[lr, lc]:
+                        break
+                    if not inside or not explored[lr, lc]:
+                        if stamp[r, c] != sid:
+                            stamp[r, c] = sid
+                            count += 1
+                        t += 0.5
+                    else:
+                        # cells with centres within `clear` of this centre are explored free, and a
+                        # sample lies within 0.71 of its cell's centre: leaping clear - 1.5 skips none
+                        leap = clear[lr, lc] - 1.5
+                        t += 0.5 * math.floor(leap / 0.5) if leap >= 1.0 else 0.5
+        out[f] = count
+    return out

@@ -14,8 +14,8 @@ from collections import deque
 import numpy as np
 
 from aecnav_cli.kinds import Action
-from aecnav_cli.nav import _grid_kernels as K
-from aecnav_cli.nav.explore import START_SEARCH_M, nearest_true, path_length_cells
+from aecnav_cli.nav._grid_paths import nearest_true, paths_from
+from aecnav_cli.nav.explore import path_length_cells
 from aecnav_cli.nav.maps import TopDownMaps, disk_kernel
 from aecnav_cli.nav.params import ControlConfig, MapConfig
 
@@ -133,24 +133,17 @@ class Controller:
 
     def _plan(self, goal_xy: np.ndarray, maps: TopDownMaps, agent_xy: np.ndarray) -> np.ndarray | None:
         """Shortest path (global cells) to the reachable cell nearest the goal; sets ``blocked``."""
-        cs, n = self.map_cfg.cell_size, self.map_cfg.size_cells
-        b = maps.bounds
-        r0, r1, c0, c1 = max(b[0] - 1, 0), min(b[1] + 1, n), max(b[2] - 1, 0), min(b[3] + 1, n)
+        cs = self.map_cfg.cell_size
         self.path_cells, self.blocked = None, True
-        if maps.frames == 0 or r0 >= r1 or c0 >= c1:
+        field = paths_from(maps, agent_xy, self.overlay)
+        if field is None:
             return None
-        nav = maps.navigable[r0:r1, c0:c1] & ~self.overlay[r0:r1, c0:c1]
-        start = nearest_true(nav, maps.world_to_cell(agent_xy) - (r0, c0), int(round(START_SEARCH_M / cs)))
-        if start is None:
-            return None
-        dist, parent = K.shortest_paths(nav, int(start[0]), int(start[1]))
-        goal_rc = maps.world_to_cell(goal_xy) - (r0, c0)
-        k = int(math.ceil(GOAL_REACH_M / cs))
-        end = nearest_true(dist >= 0, goal_rc, k)
+        goal_rc = maps.world_to_cell(goal_xy) - field.origin
+        end = nearest_true(field.dist >= 0, goal_rc, int(math.ceil(GOAL_REACH_M / cs)))
         if end is None or np.hypot(*(end - goal_rc)) * cs > GOAL_REACH_M:
             return None
         self.blocked = False
-        self.path_cells = K.walk_back(parent, int(end[0]), int(end[1])).astype(np.int64) + (r0, c0)
+        self.path_cells = field.path_to(end)
         return self.path_cells
 
     def _remember(self, xy: np.ndarray, yaw: float, action: Action) -> Action:

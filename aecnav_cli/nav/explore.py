@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 
 from aecnav_cli.nav import _grid_kernels as K
+from aecnav_cli.nav._grid_paths import known_crop, nearest_true, paths_from
 from aecnav_cli.nav.maps import TopDownMaps, disk_kernel
 from aecnav_cli.nav.params import ExploreConfig, MapConfig
 
@@ -30,8 +31,6 @@ BLACKLIST_RADIUS_M = 0.5
 NEAR_TARGET_M = 0.25
 """A segment with no reachable cell is driven to the reachable cell nearest its centre within this
 (a frontier hugging a wall; small enough that a frontier behind a thin wall does not qualify)."""
-START_SEARCH_M = 0.6
-"""When the agent's own cell is not navigable, plans start from the nearest navigable cell this close."""
 END_LOOK_RADIUS_M = 1.5
 """The last viewpoint faces the mean direction of the unknown cells within this distance."""
 TANGENT_HALF_M = 0.25
@@ -76,23 +75,6 @@ def minmax(x: np.ndarray) -> np.ndarray:
     if hi - lo <= 1e-12 * max(1.0, abs(hi)):
         return np.zeros_like(x)
     return (x - lo) / (hi - lo)
-
-
-def nearest_true(mask: np.ndarray, rc: np.ndarray, radius_cells: int) -> np.ndarray | None:
-    """The True cell of ``mask`` nearest to ``rc`` within a square of half-side radius_cells, or None."""
-    h, w = mask.shape
-    r, c = int(rc[0]), int(rc[1])
-    if 0 <= r < h and 0 <= c < w and mask[r, c]:
-        return np.array([r, c])
-    r0, r1, c0, c1 = max(r - radius_cells, 0), min(r + radius_cells + 1, h), max(c - radius_cells, 0), min(c + radius_cells + 1, w)
-    if r0 >= r1 or c0 >= c1:
-        return None
-    rr, cc = np.nonzero(mask[r0:r1, c0:c1])
-    if rr.size == 0:
-        return None
-    d2 = (rr + r0 - r) ** 2 + (cc + c0 - c) ** 2
-    i = int(np.argmin(d2))
-    return np.array([rr[i] + r0, cc[i] + c0])
 
 
 def path_length_cells(path: np.ndarray) -> np.ndarray:
@@ -141,26 +123,24 @@ class Explorer:
         (the controller's overlay). ``self.frontiers`` holds every scored frontier afterwards.
         """
         cfg, cs = self.cfg, self.map_cfg.cell_size
-        n = self.map_cfg.size_cells
         self.frontiers = []
-        if maps.frames == 0:
+        field = paths_from(maps, agent_xy, blocked)
+        if field is None:
+            self.current = None
             return None
-        b = maps.bounds
-        r0, r1, c0, c1 = max(b[0] - 1, 0), min(b[1] + 1, n), max(b[2] - 1, 0), min(b[3] + 1, n)
+        r0, r1, c0, c1 = known_crop(maps)
         expl = maps.explored[r0:r1, c0:c1]
         obst = maps.obstacles[r0:r1, c0:c1]
-        nav = maps.navigable[r0:r1, c0:c1]
-        if blocked is not None:
-            nav = nav & ~blocked[r0:r1, c0:c1]
-        else:
-            nav = np.ascontiguousarray(nav)
+        dist, parent = field.dist, field.parent
 
         # Frontier cells: explored, not an obstacle, 4-adjacent to an unknown cell (of a big pocket).
         unknown = (~expl).astype(np.uint8)
         n_unk, unk_lab, unk_stats, _ = cv2.connectedComponentsWithStats(unknown, connectivity=4)
         small = np.nonzero(unk_stats[:, cv2.CC_STAT_AREA] < MIN_UNKNOWN_AREA_M2 / cs**2)[0]
         if small.size:
-            unknown[np.isin(unk_lab, small)] = 0
+            is_small = np.zeros(n_unk, bool)
+            is_small[small] = True
+            unknown[is_small[unk_lab]] = 0
         cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
         near_unknown = cv2.dilate(unknown, cross, borderType=cv2.BORDER_CONSTANT, borderValue=1).astype(bool)
         front = expl & ~obst & near_unknown
@@ -170,15 +150,10 @@ class Explorer:
             self.current = None
             return None
 
-        agent_rc = maps.world_to_cell(np.asarray(agent_xy, dtype=np.float64)) - (r0, c0)
-        start = nearest_true(nav, agent_rc, int(round(START_SEARCH_M / cs)))
-        if start is None:
-            self.current = None
-            return None
-        dist, parent = K.shortest_paths(nav, int(start[0]), int(start[1]))
-
         # Group the frontier cells by segment once (argsort), instead of one mask pass per segment.
-        fr, fc = np.nonzero(np.isin(labels, keep))
+        is_kept = np.zeros(n_lab, bool)
+        is_kept[keep] = True
+        fr, fc = np.nonzero(is_kept[labels])
         lab = labels[fr, fc]
         order = np.argsort(lab, kind="stable")
         fr, fc, lab = fr[order], fc[order], lab[order]
@@ -210,17 +185,18 @@ class Explorer:
             self.current = None
             return None
 
-        for f in cands:
-            self._stamp_id += 1
-            if self._stamp_id >= np.iinfo(np.int32).max - 1:
-                self._stamp.fill(0)
-                self._stamp_id = 1
-            f.info_gain = float(
-                K.count_new_cells(
-                    maps.explored, maps.obstacles, f.viewpoints, math.radians(cfg.ray_fov_deg) / 2.0,
-                    math.radians(cfg.ray_step_deg), cfg.ray_range / cs, self._stamp, self._stamp_id,
-                )
-            )
+        # G for all frontiers in one compiled pass, leaping through explored free space.
+        free = np.pad((expl & ~obst).astype(np.uint8), 1)  # beyond the crop is unknown
+        clear = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+        offsets = np.cumsum([0] + [len(f.viewpoints) for f in cands]).astype(np.int64)
+        first_id = self._next_stamp(len(cands))
+        gains = K.path_gains(
+            expl, obst, clear, r0, c0, np.concatenate([f.viewpoints for f in cands]), offsets,
+            math.radians(cfg.ray_fov_deg) / 2.0, math.radians(cfg.ray_step_deg), cfg.ray_range / cs,
+            self._stamp, first_id,
+        )
+        for f, g in zip(cands, gains):
+            f.info_gain = float(g)
             f.semantic = self._semantic(maps, f.target_cell)
         # A frontier whose path reveals no unknown cell is not worth the trip (by G's own measure).
         cands = [f for f in cands if f.info_gain > 0]
@@ -287,6 +263,15 @@ class Explorer:
         for f, u, s, g, c in zip(cands, U, S, G, C):
             f.utility = float(u)
             f.terms = {"S": float(s), "G": float(g), "C": float(c)}
+
+    def _next_stamp(self, count: int = 1) -> int:
+        """The first of ``count`` fresh ids for the stamp scratch array (cleared on wrap-around)."""
+        if self._stamp_id + count >= np.iinfo(np.int32).max - 1:
+            self._stamp.fill(0)
+            self._stamp_id = 0
+        first = self._stamp_id + 1
+        self._stamp_id += count
+        return first
 
     def _patience(self, cands: list[Frontier], chosen: Frontier) -> Frontier:
         """Give up a target that the agent has not got closer to for PATIENCE_CALLS calls."""

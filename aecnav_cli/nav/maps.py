@@ -120,7 +120,14 @@ class TopDownMaps:
         self.confidence.fill(0.0)
         self.bounds = (0, 0, 0, 0)
         self.frames = 0
+        self.touch()
         self.last_window: tuple[int, int, int, int] | None = None
+
+    def touch(self) -> None:
+        """Declare the maps changed (integrate does it; call it after editing the arrays by hand):
+        cached shortest paths are recomputed."""
+        self.version = getattr(self, "version", 0) + 1
+        self._paths_cache = None
 
     # ---------------------------------------------------------------------------------------
     def world_to_cell(self, xy) -> np.ndarray:
@@ -167,28 +174,17 @@ class TopDownMaps:
             self._mark_disk(cam_rc, START_FREE_RADIUS_M, obstacle=False)
         self._mark_disk(cam_rc, cfg.agent_radius, obstacle=None)  # the agent stands here: seen
 
-        # Back-project the (strided) depth pixels into the world.
+        # Back-project the strided depth pixels: obstacle cells, and per image column the farthest
+        # valid point on the floor plane, which bounds that column's ray of the cone.
         s = max(cfg.depth_stride, 1)
-        d = depth_m[::s, ::s]
-        vs, us = np.mgrid[0 : depth_m.shape[0] : s, 0 : depth_m.shape[1] : s]
-        valid = (d > 0) & (d < camera.depth_max_m) & np.isfinite(d)
-        xn = ((us - camera.cx) / camera.fx).astype(np.float32)
-        yn = ((vs - camera.cy) / camera.fy).astype(np.float32)
-        pc = np.stack([xn * d, yn * d, d], axis=-1)  # (h, w, 3) camera frame
-        pw = pc @ R.T.astype(np.float32) + t.astype(np.float32)
-        floor_z = t[2] - cfg.camera_height
-        height = pw[..., 2] - floor_z
-        is_obst = valid & (height >= cfg.obstacle_min_height) & (height <= cfg.obstacle_max_height)
-        if is_obst.any():
-            rc = world_to_cell(pw[is_obst][:, :2], cfg.cell_size, n)
-            inside = (rc[:, 0] >= r0) & (rc[:, 0] < r1) & (rc[:, 1] >= c0) & (rc[:, 1] < c1)
-            rc = rc[inside]
-            obst[rc[:, 0] - r0, rc[:, 1] - c0] = True
-
-        # The cone: per image column, the farthest valid point on the floor plane bounds the ray.
-        horiz = np.hypot(pw[..., 0] - t[0], pw[..., 1] - t[1])
-        col_range_m = np.where(valid, horiz, 0.0).max(axis=0)  # (w,)
-        ray_c = np.stack([(us[0] - camera.cx) / camera.fx, np.zeros(us.shape[1]), np.ones(us.shape[1])], axis=-1)
+        cols = np.arange(0, depth_m.shape[1], s)
+        col_range_m = np.zeros(cols.size)
+        K.project_depth(
+            depth_m, s, camera.fx, camera.fy, camera.cx, camera.cy, np.ascontiguousarray(R), t,
+            t[2] - cfg.camera_height, cfg.obstacle_min_height, cfg.obstacle_max_height, camera.depth_max_m,
+            cfg.cell_size, n // 2, np.array([r0, c0]), obst, col_range_m,
+        )
+        ray_c = np.stack([(cols - camera.cx) / camera.fx, np.zeros(cols.size), np.ones(cols.size)], axis=-1)
         ray_w = ray_c @ R.T
         col_az = np.arctan2(ray_w[:, 1], ray_w[:, 0])
         fwd = R[:, 2]
@@ -213,6 +209,7 @@ class TopDownMaps:
         self.bounds = win if self.frames == 0 else (min(b[0], r0), max(b[1], r1), min(b[2], c0), max(b[3], c1))
         self.last_window = win
         self.frames += 1
+        self.touch()
 
     # ---------------------------------------------------------------------------------------
     def _mark_disk(self, center_rc: np.ndarray, radius_m: float, obstacle: bool | None) -> None:

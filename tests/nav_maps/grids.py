@@ -52,6 +52,7 @@ def hand_maps(explored: np.ndarray, obstacles: np.ndarray) -> TopDownMaps:
     n = explored.shape[0]
     maps.bounds = (0, n, 0, n)
     maps.frames = 1
+    maps.touch()
     return maps
 
 

@@ -188,3 +188,30 @@ def test_no_reachable_frontier_returns_none():
     maps = hand_maps(explored, obstacles)
     ex = explorer()
     assert ex.best_frontier(maps, agent_xy(maps), 0.0) is None and ex.frontiers == []
+
+
+def test_leaping_gain_kernel_counts_exactly_what_plain_ray_marching_counts():
+    import math
+
+    import cv2
+
+    rng = np.random.default_rng(7)
+    n = 160
+    explored = np.zeros((n, n), bool)
+    explored[30:130, 20:140] = rng.random((100, 120)) > 0.08  # explored, with unknown speckles
+    obstacles = np.zeros((n, n), bool)
+    obstacles[30:130, 20:140] = rng.random((100, 120)) > 0.985
+    obstacles[60, 40:90] = True
+    explored |= obstacles
+    r0, c0 = 25, 15  # a crop; rays leave it, where everything is unknown
+    crop = (slice(r0, 135), slice(c0, 145))
+    vps = np.column_stack([rng.uniform(35, 125, 40), rng.uniform(25, 135, 40), rng.uniform(-math.pi, math.pi, 40)])
+    offsets = np.array([0, 7, 19, 40])
+    free = np.pad((explored[crop] & ~obstacles[crop]).astype(np.uint8), 1)
+    clear = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+    stamp = np.zeros((n, n), np.int32)
+    args = (math.radians(39.5), math.radians(5.0), 60.0)
+    fast = K.path_gains(explored[crop], obstacles[crop], clear, r0, c0, vps, offsets, *args, stamp, 1)
+    ref_stamp = np.zeros((n, n), np.int32)
+    ref = [K.count_new_cells(explored, obstacles, vps[a:b], *args, ref_stamp, i + 1) for i, (a, b) in enumerate(zip(offsets[:-1], offsets[1:]))]
+    assert fast.tolist() == ref and min(ref) > 0

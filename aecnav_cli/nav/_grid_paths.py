@@ -1,0 +1,96 @@
+"""Shortest paths from the agent on the navigable map, shared by the explorer and the controller.
+
+Both plan from the same cell on the same grid in one step; `paths_from` computes the shortest-path
+field once per map version, start cell and overlay, and hands the same result to the second caller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from aecnav_cli.nav import _grid_kernels as K
+
+START_SEARCH_M = 0.6
+"""When the agent's own cell is not navigable, plans start from the nearest navigable cell this close."""
+
+
+@dataclass
+class PathField:
+    """Shortest paths from one start cell over a crop of the grid (crop cells, global = crop + origin)."""
+
+    origin: np.ndarray
+    """(2,) int, global (row, col) of crop cell (0, 0)."""
+    passable: np.ndarray
+    """(h, w) bool, the grid searched (navigable minus any overlay)."""
+    dist: np.ndarray
+    """(h, w) int32, path length in cell / K.STRAIGHT_COST units, -1 = unreached."""
+    parent: np.ndarray
+    """(h, w) int32, flat index of the previous cell (-1 = none)."""
+    start: np.ndarray
+    """(2,) int, the crop cell the search started from."""
+
+    def length_m(self, rc: np.ndarray, cell_size: float) -> float:
+        """Path length to crop cell rc, metres (inf when unreached)."""
+        d = self.dist[int(rc[0]), int(rc[1])]
+        return float(d) / K.STRAIGHT_COST * cell_size if d >= 0 else float("inf")
+
+    def path_to(self, rc: np.ndarray) -> np.ndarray:
+        """(P, 2) int64 global cells from the start to crop cell rc."""
+        return K.walk_back(self.parent, int(rc[0]), int(rc[1])).astype(np.int64) + self.origin
+
+
+def nearest_true(mask: np.ndarray, rc: np.ndarray, radius_cells: int) -> np.ndarray | None:
+    """The True cell of ``mask`` nearest to ``rc`` within a square of half-side radius_cells, or None."""
+    h, w = mask.shape
+    r, c = int(rc[0]), int(rc[1])
+    if 0 <= r < h and 0 <= c < w and mask[r, c]:
+        return np.array([r, c])
+    r0, r1, c0, c1 = max(r - radius_cells, 0), min(r + radius_cells + 1, h), max(c - radius_cells, 0), min(c + radius_cells + 1, w)
+    if r0 >= r1 or c0 >= c1:
+        return None
+    rr, cc = np.nonzero(mask[r0:r1, c0:c1])
+    if rr.size == 0:
+        return None
+    d2 = (rr + r0 - r) ** 2 + (cc + c0 - c) ** 2
+    i = int(np.argmin(d2))
+    return np.array([rr[i] + r0, cc[i] + c0])
+
+
+def known_crop(maps) -> tuple[int, int, int, int]:
+    """The bounding box of touched cells plus a one-cell margin, clipped: (r0, r1, c0, c1)."""
+    n = maps.cfg.size_cells
+    b = maps.bounds
+    return max(b[0] - 1, 0), min(b[1] + 1, n), max(b[2] - 1, 0), min(b[3] + 1, n)
+
+
+def paths_from(maps, agent_xy: np.ndarray, blocked: np.ndarray | None = None) -> PathField | None:
+    """Shortest paths on ``maps.navigable & ~blocked`` over the known crop from the agent's cell.
+
+    agent_xy: (2,) world metres; blocked: optional (N, N) bool overlay. Returns None when no
+    navigable cell lies within START_SEARCH_M of the agent. Cached on ``maps`` per map version.
+    """
+    r0, r1, c0, c1 = known_crop(maps)
+    if maps.frames == 0 or r0 >= r1 or c0 >= c1:
+        return None
+    nav = maps.navigable[r0:r1, c0:c1]
+    crop_blocked = None if blocked is None else blocked[r0:r1, c0:c1]
+    if crop_blocked is not None and crop_blocked.any():
+        nav = nav & ~crop_blocked
+        blocked_key = crop_blocked.tobytes()
+    else:
+        nav = np.ascontiguousarray(nav)
+        blocked_key = b""
+    agent_rc = maps.world_to_cell(np.asarray(agent_xy, dtype=np.float64)) - (r0, c0)
+    start = nearest_true(nav, agent_rc, int(round(START_SEARCH_M / maps.cfg.cell_size)))
+    if start is None:
+        return None
+    key = (maps.version, (r0, r1, c0, c1), int(start[0]), int(start[1]), blocked_key)
+    cached = getattr(maps, "_paths_cache", None)
+    if cached is not None and cached[0] == key:
+        return cached[1]
+    dist, parent = K.shortest_paths(nav, int(start[0]), int(start[1]))
+    field = PathField(np.array([r0, c0]), nav, dist, parent, start)
+    maps._paths_cache = (key, field)
+    return field
