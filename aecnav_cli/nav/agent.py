@@ -47,7 +47,7 @@ class Agent:
         self.maps = TopDownMaps(nav.map)
         self.explorer = Explorer(nav.explore, nav.map)
         self.controller = Controller(nav.control, nav.map)
-        self.timer = StageTimer()
+        self.timer = StageTimer(STAGES)
         self.goal = ""
         self.confusers: list[str] = []
         self.steps = 0

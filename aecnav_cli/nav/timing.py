@@ -3,26 +3,27 @@
 from __future__ import annotations
 
 import time
-from collections import defaultdict
 from contextlib import contextmanager
-from typing import Iterator
+from typing import Iterable, Iterator
 
 
 class StageTimer:
     """Per-step milliseconds per stage: ``with timer.stage("perception"): ...``.
 
     A stage entered several times in one step is summed; ``end_step()`` appends one number per stage
-    seen in this step to ``ms[stage]``.
+    seen in this step to ``ms[stage]``. ``ms`` is one dict for the timer's lifetime (``reset`` empties
+    its lists in place), so a caller may hold on to it across episodes.
     """
 
-    def __init__(self) -> None:
-        self.ms: dict[str, list[float]] = defaultdict(list)
-        """Stage -> one entry (ms) per step in which the stage ran."""
+    def __init__(self, stages: Iterable[str] = ()) -> None:
+        self.ms: dict[str, list[float]] = {name: [] for name in stages}
+        """Stage -> one entry (ms) per step in which the stage ran; the declared stages always present."""
         self._current: dict[str, float] = {}
 
     def reset(self) -> None:
         """Forget every timing (a new episode)."""
-        self.ms = defaultdict(list)
+        for values in self.ms.values():
+            values.clear()
         self._current = {}
 
     @contextmanager
@@ -38,5 +39,5 @@ class StageTimer:
         """Close the step: record its stage totals and return them."""
         step, self._current = self._current, {}
         for name, ms in step.items():
-            self.ms[name].append(ms)
+            self.ms.setdefault(name, []).append(ms)
         return step

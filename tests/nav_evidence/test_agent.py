@@ -72,8 +72,10 @@ def test_every_stage_is_timed_once_per_step():
         assert all(ms >= 0 for ms in agent.timings_ms[stage])
     assert len(agent.timings_ms["perception"]) == agent.steps
     assert len(agent.timings_ms["evidence"]) == agent.steps
+    held = agent.timings_ms  # the episode runner keeps a reference across reset()
     agent.reset("chair", seed=1)
-    assert dict(agent.timings_ms) == {}
+    assert agent.timings_ms is held
+    assert set(agent.timings_ms) == set(STAGES) and not any(agent.timings_ms.values())
 
 
 def test_initial_spin_comes_first():
