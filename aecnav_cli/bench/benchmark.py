@@ -11,7 +11,7 @@ from typing import Any, Callable
 import yaml
 
 from aecnav_cli.bench import results as R
-from aecnav_cli.bench.executors import RunnerFactory, execute
+from aecnav_cli.bench.executors import Outputs, RunnerFactory, execute
 from aecnav_cli.bench.runner import EpisodeRunner
 from aecnav_cli.bench.summary import write_summary
 from aecnav_cli.errors import AecnavError
@@ -116,6 +116,8 @@ def run_benchmark(
         done = {r["episode_id"] for r in R.read_episodes(jsonl)}
         todo = [s for s in specs if s.episode_id not in done]
         folder, single = _record_dir(record_frames, out_dir, len(todo))
+        recordings = out_dir / "recordings" if cfg.run.record else None
+        outputs = Outputs(frames_dir=folder, recordings_dir=recordings)
         total, n_done = len(specs), len(specs) - len(todo)
         if progress is not None:
             progress(n_done, total, None)
@@ -130,12 +132,12 @@ def run_benchmark(
         if single is not None:  # one recorded episode: always in this process
             one = runner or runner_factory(cfg)
             try:
-                on_result(one.run(todo[0], single))
+                on_result(one.run(todo[0], single, recordings))
             finally:
                 if one is not runner:
                     one.close()
         else:
-            execute(cfg, todo, on_result, runner_factory=runner_factory, record_dir=folder, runner=runner)
+            execute(cfg, todo, on_result, runner_factory=runner_factory, outputs=outputs, runner=runner)
     finally:
         if runner is not None:
             runner.close()

@@ -1,6 +1,6 @@
 """Executors: where episodes run. In this process, in local worker processes, or on a Ray cluster.
 
-Every executor has the same contract: ``execute(cfg, specs, on_result, runner_factory=..., record_dir=None)``
+Every executor has the same contract: ``execute(cfg, specs, on_result, runner_factory=..., outputs=None)``
 runs each spec once and calls ``on_result(result_dict)`` in the calling process as each episode
 finishes (in completion order, not spec order). Each worker builds its runner (world, encoder,
 detector, agent) once and reuses it for every episode it gets. Because the per-episode seed depends
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
@@ -30,11 +31,26 @@ RunnerFactory = Callable[[Any], EpisodeRunner]
 _THREAD_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
 
 
-def _record_path(record_dir: Path | None, spec: EpisodeSpec) -> Path | None:
-    if record_dir is None:
-        return None
-    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in spec.episode_id)
-    return Path(record_dir) / f"{safe}.npz"
+@dataclass(frozen=True)
+class Outputs:
+    """Per-episode files a run asks for, beside the results (paths on the machine that runs the episode)."""
+
+    frames_dir: Path | None = None
+    """``--record-frames DIR``: ``DIR/<episode_id>.npz`` per episode (format: runner._FrameRecorder)."""
+    recordings_dir: Path | None = None
+    """``run.record``: step log and video per episode (docs/recordings.md)."""
+
+    def for_spec(self, spec: EpisodeSpec) -> dict[str, Any]:
+        """The keyword arguments of ``EpisodeRunner.run`` for ``spec``."""
+        frames = None
+        if self.frames_dir is not None:
+            safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in spec.episode_id)
+            frames = Path(self.frames_dir) / f"{safe}.npz"
+        return {"record_frames": frames, "recording_dir": self.recordings_dir}
+
+
+def _kw(outputs: Outputs | None, spec: EpisodeSpec) -> dict[str, Any]:
+    return (outputs or Outputs()).for_spec(spec)
 
 
 # --------------------------------------------------------------------------------------------
@@ -44,14 +60,14 @@ def _record_path(record_dir: Path | None, spec: EpisodeSpec) -> Path | None:
 
 def run_inprocess(
     cfg: Any, specs: list[EpisodeSpec], on_result: OnResult, *,
-    runner_factory: RunnerFactory = EpisodeRunner, record_dir: Path | None = None, runner: EpisodeRunner | None = None,
+    runner_factory: RunnerFactory = EpisodeRunner, outputs: Outputs | None = None, runner: EpisodeRunner | None = None,
 ) -> None:
     """``workers=1``: one runner in this process (``runner`` reuses one the caller already built)."""
     own = runner is None
     runner = runner or runner_factory(cfg)
     try:
         for spec in specs:
-            on_result(runner.run(spec, _record_path(record_dir, spec)))
+            on_result(runner.run(spec, **_kw(outputs, spec)))
     finally:
         if own:
             runner.close()
@@ -73,13 +89,13 @@ def _worker_init(cfg: Any, runner_factory: RunnerFactory) -> None:
         _WORKER_ERROR = exc
 
 
-def _worker_run(spec: EpisodeSpec, record_path: Path | None) -> dict:
+def _worker_run(spec: EpisodeSpec, kwargs: dict[str, Any]) -> dict:
     if _WORKER_RUNNER is None:
         err = _WORKER_ERROR
         if isinstance(err, AecnavError):
             raise err
         raise AecnavError(f"a worker could not build its backends: {type(err).__name__}: {err}")
-    return _WORKER_RUNNER.run(spec, record_path)
+    return _WORKER_RUNNER.run(spec, **kwargs)
 
 
 @contextlib.contextmanager
@@ -101,7 +117,7 @@ def _child_threads(n_threads: int) -> Iterator[None]:
 
 def run_local(
     cfg: Any, specs: list[EpisodeSpec], on_result: OnResult, *, workers: int,
-    runner_factory: RunnerFactory = EpisodeRunner, record_dir: Path | None = None, start_method: str = "spawn",
+    runner_factory: RunnerFactory = EpisodeRunner, outputs: Outputs | None = None, start_method: str = "spawn",
 ) -> None:
     """``workers`` processes (``spawn`` context: safe with threads, CUDA and on every OS).
 
@@ -120,7 +136,7 @@ def run_local(
     pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init, initargs=(cfg, runner_factory))
     try:
         with _child_threads(threads):
-            pending = {pool.submit(_worker_run, s, _record_path(record_dir, s)): s for s in specs}
+            pending = {pool.submit(_worker_run, s, _kw(outputs, s)): s for s in specs}
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
@@ -158,20 +174,19 @@ class _RayWorker:
     def __init__(self, cfg: Any, runner_factory: RunnerFactory) -> None:
         self.runner = runner_factory(cfg)
 
-    def run(self, spec: EpisodeSpec) -> dict:
-        return self.runner.run(spec, None)
+    def run(self, spec: EpisodeSpec, kwargs: dict[str, Any]) -> dict:
+        return self.runner.run(spec, **kwargs)
 
 
 def run_ray(
     cfg: Any, specs: list[EpisodeSpec], on_result: OnResult, *, workers: int, address: str | None,
-    runner_factory: RunnerFactory = EpisodeRunner, record_dir: Path | None = None,
+    runner_factory: RunnerFactory = EpisodeRunner, outputs: Outputs | None = None,
 ) -> None:
     """``workers`` Ray actors (one CPU each) on the cluster at ``address`` (None: start a local one).
 
-    If Ray is already initialised in this process, that session is used as it is.
+    If Ray is already initialised in this process, that session is used as it is. Recordings are
+    written by the actors, on their machine's disk (the same disk for a local Ray).
     """
-    if record_dir is not None:
-        raise AecnavError("frame recording writes on the worker's disk; record with run.executor=local")
     if not specs:
         return
     ray = _import_ray()
@@ -186,7 +201,7 @@ def run_ray(
     def feed(actor: Any) -> None:
         if queue:
             spec = queue.pop(0)
-            in_flight[actor.run.remote(spec)] = (actor, spec)
+            in_flight[actor.run.remote(spec, _kw(outputs, spec))] = (actor, spec)
 
     try:
         for actor in actors:
@@ -215,14 +230,14 @@ def run_ray(
 
 def execute(
     cfg: Any, specs: list[EpisodeSpec], on_result: OnResult, *,
-    runner_factory: RunnerFactory = EpisodeRunner, record_dir: Path | None = None, runner: EpisodeRunner | None = None,
+    runner_factory: RunnerFactory = EpisodeRunner, outputs: Outputs | None = None, runner: EpisodeRunner | None = None,
 ) -> None:
     """Run ``specs`` with the executor and worker count ``cfg.run`` names."""
     run = cfg.run
     if run.executor == "ray":
         run_ray(cfg, specs, on_result, workers=run.workers, address=run.ray_address,
-                runner_factory=runner_factory, record_dir=record_dir)
+                runner_factory=runner_factory, outputs=outputs)
     elif run.workers <= 1 or len(specs) <= 1:
-        run_inprocess(cfg, specs, on_result, runner_factory=runner_factory, record_dir=record_dir, runner=runner)
+        run_inprocess(cfg, specs, on_result, runner_factory=runner_factory, outputs=outputs, runner=runner)
     else:
-        run_local(cfg, specs, on_result, workers=run.workers, runner_factory=runner_factory, record_dir=record_dir)
+        run_local(cfg, specs, on_result, workers=run.workers, runner_factory=runner_factory, outputs=outputs)

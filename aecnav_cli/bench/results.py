@@ -10,7 +10,8 @@ Layout of ``DIR``:
   leaves at worst a torn last line, which readers ignore and ``--resume`` cuts off.
 - ``summary.json``: :func:`summarize` of the jsonl, rewritten atomically after every run; always
   recomputable from the jsonl alone.
-- ``frames/<episode_id>.npz``: per-episode frames when recording was asked for.
+- ``recordings/<episode_id>/`` and ``recordings/<episode_id>.mp4``: step log and video per episode
+  with ``run.record`` (docs/recordings.md). ``--record-frames`` frames go where that option says.
 
 Resuming runs the episodes of the config's episode set whose id is not yet in the jsonl (an episode
 recorded as an error counts as done: rerun it in a fresh folder after fixing the cause).

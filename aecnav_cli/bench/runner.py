@@ -196,8 +196,13 @@ class EpisodeRunner:
                 raise ValueError("the world's episode set repeats episode ids; results are keyed by them")
         return self._episodes
 
-    def run(self, spec: EpisodeSpec, record_frames: Path | None = None) -> dict[str, Any]:
-        """Run one episode; never raises for an episode that fails (the result records the error)."""
+    def run(self, spec: EpisodeSpec, record_frames: Path | None = None, recording_dir: Path | None = None) -> dict[str, Any]:
+        """Run one episode; never raises for an episode that fails (the result records the error).
+
+        record_frames: write the episode's frames to this ``.npz`` (format: :class:`_FrameRecorder`).
+        recording_dir: write the step log and video (docs/recordings.md) under this folder; the
+        recorder's time counts in ``wall_s`` but in no stage.
+        """
         seed = episode_seed(self.cfg.run.seed, spec.episode_id)
         result: dict[str, Any] = {
             "episode_id": spec.episode_id, "scene_id": spec.scene_id,
@@ -205,7 +210,7 @@ class EpisodeRunner:
         }
         t0 = time.perf_counter()
         try:
-            result.update(self._run(spec, seed, record_frames))
+            result.update(self._run(spec, seed, record_frames, recording_dir))
             result["error"] = None
         except Exception as exc:  # an episode that raises is recorded and the run goes on
             result.update(
@@ -216,8 +221,7 @@ class EpisodeRunner:
         result["wall_s"] = round(time.perf_counter() - t0, 4)
         return result
 
-    def _run(self, spec: EpisodeSpec, seed: int, record_frames: Path | None) -> dict[str, Any]:
-        max_steps = int(self.cfg.nav.control.max_steps)
+    def _run(self, spec: EpisodeSpec, seed: int, record_frames: Path | None, recording_dir: Path | None) -> dict[str, Any]:
         agent = self.agent
         _seed_globals(seed)
         sensing: list[float] = []
@@ -225,65 +229,83 @@ class EpisodeRunner:
         obs = self.world.reset(spec, seed)
         sensing.append((time.perf_counter() - t) * 1e3)
         agent.reset(spec.object_category, seed)
-        timings = getattr(agent, "timings_ms", {}) or {}
-        start_len = {k: len(v) for k, v in timings.items()}  # works whether reset clears them or not
+        start_len = {k: len(v) for k, v in _timings(agent).items()}  # works whether reset clears them or not
         gate = getattr(agent, "gate", None)
-        evidence = getattr(agent, "evidence", None)
         gate0 = (getattr(gate, "calls", 0), getattr(gate, "skips", 0))
-        recorder = _FrameRecorder() if record_frames is not None else None
-        min_px = None
-        saw_target, committed, first_seen_step = False, False, None
-        positions: list[np.ndarray] = []
-        stopped, steps = False, 0
-        while steps < max_steps:
-            if min_px is None:
-                min_px = max(1, int(MIN_TARGET_FRACTION * obs.depth_m.shape[0] * obs.depth_m.shape[1]))
-            if not saw_target and _goal_pixels(obs, spec.object_category) >= min_px:
-                saw_target, first_seen_step = True, steps
-            positions.append(obs.position_xy)
-            action = agent.step(obs)
-            if recorder is not None:
-                recorder.add(obs, self._tap.last_scene_score)
-            if not committed and evidence is not None and evidence.committed() is not None:
-                committed = True
-            steps += 1
-            t = time.perf_counter()
-            obs = self.world.act(action)
-            sensing.append((time.perf_counter() - t) * 1e3)
-            if action == Action.STOP:
-                stopped = True
-                break
+        frames = _FrameRecorder() if record_frames is not None else None
+        steplog = None
+        if recording_dir is not None:
+            from aecnav_cli.viz.recorder import EpisodeRecorder  # cv2, imageio: only when recording
+
+            steplog = EpisodeRecorder(Path(recording_dir), spec.episode_id)
+        try:
+            loop = self._loop(spec, obs, sensing, start_len, frames, steplog)
+        finally:
+            if steplog is not None:
+                steplog.close()
         metrics = dict(self.world.metrics())
         stage_ms = {"sensing": stage_stats(sensing)}
-        for name, values in timings.items():
+        for name, values in _timings(agent).items():
             stage_ms[name] = stage_stats(list(values)[start_len.get(name, 0):])
-        stage_ms["steps"] = steps
-        if recorder is not None:
-            recorder.save(Path(record_frames), spec)
+        stage_ms["steps"] = loop["steps"]
+        if frames is not None:
+            frames.save(Path(record_frames), spec)
         reason = str(getattr(agent, "last_reason", "") or "")
-        cause = failure_cause(
-            success=bool(metrics.get("success", False)), stopped=stopped, saw_target=saw_target,
-            committed=committed, positions=positions, last_reason=reason,
-        )
-        out = {
-            "success": bool(metrics.get("success", False)),
+        success = bool(metrics.get("success", False))
+        return {
+            "success": success,
             "spl": float(metrics.get("spl", 0.0)),
             "soft_spl": float(metrics.get("soft_spl", 0.0)),
             "distance_to_goal": _maybe_float(metrics.get("distance_to_goal")),
-            "steps": steps,
+            "steps": loop["steps"],
             "path_length": _maybe_float(metrics.get("path_length")),
             "collisions": metrics.get("collisions"),
-            "stopped": stopped,
+            "stopped": loop["stopped"],
             "stopped_near_category": metrics.get("stopped_near_category"),
-            "saw_target": saw_target,
-            "first_seen_step": first_seen_step,
-            "committed": committed,
+            "saw_target": loop["saw_target"],
+            "first_seen_step": loop["first_seen_step"],
+            "committed": loop["committed"],
             "last_reason": reason or None,
             "stage_ms": stage_ms,
             "gate_calls": int(getattr(gate, "calls", 0)) - gate0[0],
             "gate_skips": int(getattr(gate, "skips", 0)) - gate0[1],
-            "failure_cause": cause,
+            "failure_cause": failure_cause(
+                success=success, stopped=loop["stopped"], saw_target=loop["saw_target"],
+                committed=loop["committed"], positions=loop["positions"], last_reason=reason,
+            ),
         }
+
+    def _loop(self, spec: EpisodeSpec, obs: Observation, sensing: list[float], start_len: dict[str, int],
+              frames: _FrameRecorder | None, steplog: Any) -> dict[str, Any]:
+        """Step until STOP or the budget; the runner's bookkeeping beside the agent's decisions."""
+        agent, world = self.agent, self.world
+        max_steps = int(self.cfg.nav.control.max_steps)
+        evidence = getattr(agent, "evidence", None)
+        goals_xy = world.goal_positions() if steplog is not None and hasattr(world, "goal_positions") else None
+        min_px = max(1, int(MIN_TARGET_FRACTION * obs.depth_m.shape[0] * obs.depth_m.shape[1]))
+        out: dict[str, Any] = {"steps": 0, "stopped": False, "saw_target": False, "first_seen_step": None,
+                               "committed": False, "positions": []}
+        while out["steps"] < max_steps:
+            step = out["steps"]
+            if not out["saw_target"] and _goal_pixels(obs, spec.object_category) >= min_px:
+                out["saw_target"], out["first_seen_step"] = True, step
+            out["positions"].append(obs.position_xy)
+            action = agent.step(obs)
+            if frames is not None:
+                frames.add(obs, self._tap.last_scene_score)
+            if steplog is not None:
+                step_ms = {"sensing": sensing[-1]}
+                step_ms.update({k: v[-1] for k, v in _timings(agent).items() if len(v) > start_len.get(k, 0)})
+                steplog.add_step(step, obs, agent, action, step_ms, goals_xy)
+            if not out["committed"] and evidence is not None and evidence.committed() is not None:
+                out["committed"] = True
+            out["steps"] = step + 1
+            t = time.perf_counter()
+            obs = world.act(action)
+            sensing.append((time.perf_counter() - t) * 1e3)
+            if action == Action.STOP:
+                out["stopped"] = True
+                break
         return out
 
     # -- lifetime ---------------------------------------------------------------------------
@@ -301,6 +323,12 @@ class EpisodeRunner:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def _timings(agent: Any) -> dict[str, list[float]]:
+    """The agent's per-stage ms lists (re-read each time: an agent may replace the dict on reset)."""
+    timings = getattr(agent, "timings_ms", None)
+    return timings if timings is not None else {}
 
 
 def _maybe_float(value: Any) -> float | None:

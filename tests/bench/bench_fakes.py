@@ -13,6 +13,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from aecnav_cli.hookspecs import hookimpl
+from aecnav_cli.nav.timing import StageTimer
 from aecnav_cli.kinds import Action, CameraIntrinsics, Detector, Encoder, EpisodeSpec, Features, Observation, Truth, World
 
 CATEGORIES = ("chair", "bed", "plant")
@@ -138,8 +139,12 @@ class FakeAgent:
     def __init__(self, nav, encoder, detector) -> None:
         self.encoder, self.detector = encoder, detector
         self.gate, self.evidence = _Gate(), _Evidence()
-        self.timings_ms: dict[str, list[float]] = {}
+        self.timer = StageTimer()  # the agent's own timer: empty (falsy) right after reset
         self.last_reason = ""
+
+    @property
+    def timings_ms(self) -> dict[str, list[float]]:
+        return self.timer.ms
 
     def reset(self, goal: str, seed: int) -> None:
         self.rng = np.random.default_rng(seed)
@@ -148,17 +153,19 @@ class FakeAgent:
         self.evidence.commit_at = int(self.rng.integers(0, 40)) if self.rng.uniform() < 0.6 else None
         self.encoder.reset(goal, [], seed)
         self.detector.reset(goal, [], seed)
-        self.timings_ms = {k: [] for k in ("perception", "evidence", "mapping", "planning", "scheduling")}
+        self.timer.reset()
         self.n = 0
 
     def step(self, obs) -> Action:
-        t = time.perf_counter()
-        feats = self.encoder.encode(obs)
-        self.gate.calls += 1
-        if feats.patch_score < 0.5:
-            self.gate.skips += 1
-        for k in self.timings_ms:
-            self.timings_ms[k].append((time.perf_counter() - t) * 1e3)
+        with self.timer.stage("perception"):
+            feats = self.encoder.encode(obs)
+            self.gate.calls += 1
+            if feats.patch_score < 0.5:
+                self.gate.skips += 1
+        for k in ("evidence", "mapping", "planning", "scheduling"):
+            with self.timer.stage(k):
+                pass
+        self.timer.end_step()
         self.evidence.step = self.n
         self.n += 1
         if self.n >= self.stop_at:
