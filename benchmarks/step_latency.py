@@ -16,7 +16,7 @@ The frames file is an ``.npz`` with
 (`aecnav_cli.nav._grid_frames.load_frames` reads and validates it.) ``--synthetic N`` renders a
 camera walking through a made-up box house instead (a 12 x 30 deg spin, then 0.25 m steps).
 
-Stages, each timed per frame with perf_counter:
+Stages, each timed per frame with perf_counter (``--clock cpu``: process CPU time instead):
     mapping   TopDownMaps.integrate
     evidence  Evidence.update with no detections (gate closed: the miss path)
     planning  Explorer.best_frontier + Controller.toward (toward the chosen frontier)
@@ -41,8 +41,12 @@ def _percentiles(ms: np.ndarray) -> dict:
     return {"median_ms": round(float(np.median(ms)), 3), "p95_ms": round(float(np.percentile(ms, 95)), 3)}
 
 
-def run(frames: dict, size_cells: int = 1000, warmup: int = 3) -> dict:
-    """Replay ``frames`` (the dict of load_frames) and return the JSON summary."""
+def run(frames: dict, size_cells: int = 1000, warmup: int = 3, clock: str = "wall") -> dict:
+    """Replay ``frames`` (the dict of load_frames) and return the JSON summary.
+
+    clock: "wall" (perf_counter) or "cpu" (this process's CPU time, steadier on a shared machine).
+    """
+    now = time.perf_counter if clock == "wall" else time.process_time
     from aecnav_cli.kinds import Observation
     from aecnav_cli.nav.control import Controller
     from aecnav_cli.nav.explore import Explorer
@@ -75,15 +79,15 @@ def run(frames: dict, size_cells: int = 1000, warmup: int = 3) -> dict:
         # The recorded camera does not follow the controller's actions, which the controller would
         # read as collisions; forget them (untimed) so that it plans as on a free run.
         controller.reset()
-        t0 = time.perf_counter()
+        t0 = now()
         if evidence is not None:
             evidence.update([], obs, gate_open=False)
-        t1 = time.perf_counter()
+        t1 = now()
         maps.integrate(obs.depth_m, cam, pose, float(frames["scene_score"][i]))
-        t2 = time.perf_counter()
+        t2 = now()
         f = explorer.best_frontier(maps, xy, yaw)
         controller.toward(None if f is None else maps.cell_to_world(f.target_cell), maps, xy, yaw)
-        t3 = time.perf_counter()
+        t3 = now()
         times["evidence"].append(t1 - t0)
         times["mapping"].append(t2 - t1)
         times["planning"].append(t3 - t2)
@@ -98,6 +102,7 @@ def run(frames: dict, size_cells: int = 1000, warmup: int = 3) -> dict:
         "total_p95_ms": round(float(np.percentile(total, 95)), 3),
         "image": [int(cam.height), int(cam.width)],
         "size_cells": int(size_cells),
+        "clock": clock,
         "mean_frontiers": round(float(np.mean(n_frontiers)), 2),
     }
     if note:
@@ -112,6 +117,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--save", help="with --synthetic: also write the rendered frames file here")
     ap.add_argument("--size-cells", type=int, default=1000, help="grid side in cells (default 1000)")
     ap.add_argument("--warmup", type=int, default=3, help="leading frames left out of the statistics")
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                    help="wall: perf_counter (default); cpu: process CPU time, steadier when the machine is shared")
     args = ap.parse_args(argv)
     sys.path.insert(0, ".")
     from aecnav_cli.nav._grid_frames import load_frames, save_frames, synthetic_walk
@@ -131,9 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    out = run(frames, size_cells=args.size_cells, warmup=args.warmup)
+    out = run(frames, size_cells=args.size_cells, warmup=args.warmup, clock=args.clock)
     print(f"{'stage':<10} {'median ms':>10} {'p95 ms':>10}   ({out['frames']} frames, {out['image'][1]}x{out['image'][0]}, "
-          f"{out['size_cells']}^2 cells)")
+          f"{out['size_cells']}^2 cells, {out['clock']} clock)")
     for k, v in out["stages"].items():
         print(f"{k:<10} {v['median_ms']:>10.2f} {v['p95_ms']:>10.2f}")
     print(f"{'total':<10} {out['total_median_ms']:>10.2f} {out['total_p95_ms']:>10.2f}")

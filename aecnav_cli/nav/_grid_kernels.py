@@ -68,54 +68,64 @@ def shortest_paths(passable, start_r, start_c):
     (H, W) int32 flat index of the previous cell (-1 at the start and where unreached).
     """
     h, w = passable.shape
-    dist = np.full((h, w), -1, np.int32)
-    parent = np.full((h, w), -1, np.int32)
+    p = np.ascontiguousarray(passable).reshape(-1)
+    dist = np.full(h * w, -1, np.int32)
+    parent = np.full(h * w, -1, np.int32)
     if not passable[start_r, start_c]:
-        return dist, parent
+        return dist.reshape(h, w), parent.reshape(h, w)
     nb_buckets = DIAGONAL_COST + 1
-    cap = h * w + 1
-    buckets = np.empty((nb_buckets, cap), np.int32)
+    buckets = np.empty((nb_buckets, h * w + 1), np.int32)
     counts = np.zeros(nb_buckets, np.int64)
-    heads = np.zeros(nb_buckets, np.int64)
     dr8 = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
     dc8 = np.array([0, 0, -1, 1, -1, 1, -1, 1])
-    dist[start_r, start_c] = 0
-    buckets[0, 0] = start_r * w + start_c
+    off8 = dr8 * w + dc8
+    cost8 = np.array([STRAIGHT_COST] * 4 + [DIAGONAL_COST] * 4)
+    s0 = start_r * w + start_c
+    dist[s0] = 0
+    buckets[0, 0] = s0
     counts[0] = 1
     pending = 1
     d = 0
     while pending > 0:
         b = d % nb_buckets
-        while heads[b] < counts[b]:
-            idx = buckets[b, heads[b]]
-            heads[b] += 1
+        i = 0
+        while i < counts[b]:
+            idx = buckets[b, i]
+            i += 1
             pending -= 1
+            if dist[idx] != d:
+                continue  # a stale entry: the cell was reached cheaper since
             r = idx // w
             c = idx - r * w
-            if dist[r, c] != d:
-                continue  # a stale entry: the cell was reached cheaper since
+            interior = r > 0 and r < h - 1 and c > 0 and c < w - 1
             for k in range(8):
-                nr = r + dr8[k]
-                nc = c + dc8[k]
-                if nr < 0 or nr >= h or nc < 0 or nc >= w or not passable[nr, nc]:
-                    continue
-                if k >= 4:
-                    if not passable[r, nc] or not passable[nr, c]:
+                if interior:
+                    n = idx + off8[k]
+                    if not p[n]:
                         continue
-                    nd = d + DIAGONAL_COST
+                    if k >= 4 and not (p[idx + dc8[k]] and p[idx + dr8[k] * w]):
+                        continue
                 else:
-                    nd = d + STRAIGHT_COST
-                if dist[nr, nc] == -1 or nd < dist[nr, nc]:
-                    dist[nr, nc] = nd
-                    parent[nr, nc] = idx
+                    nr = r + dr8[k]
+                    nc = c + dc8[k]
+                    if nr < 0 or nr >= h or nc < 0 or nc >= w:
+                        continue
+                    n = nr * w + nc
+                    if not p[n]:
+                        continue
+                    if k >= 4 and not (p[r * w + nc] and p[nr * w + c]):
+                        continue
+                nd = d + cost8[k]
+                if dist[n] == -1 or nd < dist[n]:
+                    dist[n] = nd
+                    parent[n] = idx
                     nbk = nd % nb_buckets
-                    buckets[nbk, counts[nbk]] = nr * w + nc
+                    buckets[nbk, counts[nbk]] = n
                     counts[nbk] += 1
                     pending += 1
-        heads[b] = 0
         counts[b] = 0
         d += 1
-    return dist, parent
+    return dist.reshape(h, w), parent.reshape(h, w)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -210,53 +220,14 @@ def project_depth(depth, stride, fx, fy, cx, cy, R, t, floor_z, h_min, h_max, d_
 
 
 @nb.njit(cache=True, nogil=True)
-def path_gains(explored, obstacles, clear, origin_r, origin_c, viewpoints, offsets, half_fov_rad, step_rad, range_cells, stamp, stamp_id0):
-    """G(f) for many frontiers at once; the same counts as `count_new_cells` on the whole map.
-
-    explored, obstacles: (h, w) bool crop whose cell (0, 0) is global (origin_r, origin_c); cells
-    outside the crop are unknown. clear: (h, w) float32, distance in cells from each cell's centre to
-    the nearest centre of a cell that is not explored free; rays leap through explored free space by
-    it (sphere tracing), skipping no unknown cell and no obstacle. viewpoints: (V, 3) global (row,
-    col, heading); frontier i owns ``viewpoints[offsets[i]:offsets[i + 1]]`` and stamp id
-    stamp_id0 + i in ``stamp`` ((N, N) int32, the whole map). Returns (F,) int64.
-    """
-    h, w = explored.shape
-    n_r, n_c = stamp.shape
+def path_gains(explored, obstacles, viewpoints, offsets, half_fov_rad, step_rad, range_cells, stamp, stamp_id0):
+    """`count_new_cells` for many frontiers in one call: frontier i owns
+    ``viewpoints[offsets[i]:offsets[i + 1]]`` and stamp id ``stamp_id0 + i``. Returns (F,) int64."""
     n_f = offsets.shape[0] - 1
     out = np.zeros(n_f, np.int64)
-    n_rays = int(math.floor(2.0 * half_fov_rad / step_rad + 1e-6)) + 1
-    start = -0.5 * (n_rays - 1) * step_rad
-    t_max = 0.5 * int(range_cells * 2.0)
     for f in range(n_f):
-        sid = stamp_id0 + f
-        count = 0
-        for v in range(offsets[f], offsets[f + 1]):
-            r0 = viewpoints[v, 0] + 0.5
-            c0 = viewpoints[v, 1] + 0.5
-            for k in range(n_rays):
-                a = viewpoints[v, 2] + start + k * step_rad
-                dr = math.sin(a)
-                dc = math.cos(a)
-                t = 0.5
-                while t <= t_max:
-                    r = int(math.floor(r0 + t * dr))
-                    c = int(math.floor(c0 + t * dc))
-                    if r < 0 or r >= n_r or c < 0 or c >= n_c:
-                        break
-                    lr = r - origin_r
-                    lc = c - origin_c
-                    inside = lr >= 0 and lr < h and lc >= 0 and lc < w
-                    if inside and obstacles[lr, lc]:
-                        break
-                    if not inside or not explored[lr, lc]:
-                        if stamp[r, c] != sid:
-                            stamp[r, c] = sid
-                            count += 1
-                        t += 0.5
-                    else:
-                        # cells with centres within `clear` of this centre are explored free, and a
-                        # sample lies within 0.71 of its cell's centre: leaping clear - 1.5 skips none
-                        leap = clear[lr, lc] - 1.5
-                        t += 0.5 * math.floor(leap / 0.5) if leap >= 1.0 else 0.5
-        out[f] = count
+        out[f] = count_new_cells(
+            explored, obstacles, viewpoints[offsets[f] : offsets[f + 1]], half_fov_rad, step_rad, range_cells,
+            stamp, stamp_id0 + f,
+        )
     return out

@@ -123,11 +123,11 @@ class Controller:
         s = path_length_cells(plan) * cs
         i0 = int(np.argmin(np.hypot(*(path_xy - agent_xy).T)))
         j = min(int(np.searchsorted(s, s[i0] + self.cfg.lookahead)), len(plan) - 1)
-        free = maps.navigable & ~self.overlay if self.overlay.any() else maps.navigable
         for k in range(j, i0, -1):
             n = int(np.ceil(np.hypot(*(path_xy[k] - agent_xy)) / (0.5 * cs))) + 1
-            pts = maps.world_to_cell(agent_xy + np.linspace(0.0, 1.0, n)[:, None] * (path_xy[k] - agent_xy))
-            if free[pts[1:, 0], pts[1:, 1]].all():  # the agent's own cell may be off the map
+            pts = maps.world_to_cell(agent_xy + np.linspace(0.0, 1.0, n)[:, None] * (path_xy[k] - agent_xy))[1:]
+            # (the agent's own cell may be off the navigable map; the cells it drives over may not)
+            if (maps.navigable[pts[:, 0], pts[:, 1]] & ~self.overlay[pts[:, 0], pts[:, 1]]).all():
                 return path_xy[k]
         return path_xy[min(i0 + 1, len(plan) - 1)]
 

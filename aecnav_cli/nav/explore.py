@@ -185,15 +185,12 @@ class Explorer:
             self.current = None
             return None
 
-        # G for all frontiers in one compiled pass, leaping through explored free space.
-        free = np.pad((expl & ~obst).astype(np.uint8), 1)  # beyond the crop is unknown
-        clear = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+        # G for all frontiers in one compiled call (rays on the whole map: beyond the crop is unknown).
         offsets = np.cumsum([0] + [len(f.viewpoints) for f in cands]).astype(np.int64)
-        first_id = self._next_stamp(len(cands))
         gains = K.path_gains(
-            expl, obst, clear, r0, c0, np.concatenate([f.viewpoints for f in cands]), offsets,
+            maps.explored, maps.obstacles, np.concatenate([f.viewpoints for f in cands]), offsets,
             math.radians(cfg.ray_fov_deg) / 2.0, math.radians(cfg.ray_step_deg), cfg.ray_range / cs,
-            self._stamp, first_id,
+            self._stamp, self._next_stamp(len(cands)),
         )
         for f, g in zip(cands, gains):
             f.info_gain = float(g)

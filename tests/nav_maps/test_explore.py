@@ -190,28 +190,21 @@ def test_no_reachable_frontier_returns_none():
     assert ex.best_frontier(maps, agent_xy(maps), 0.0) is None and ex.frontiers == []
 
 
-def test_leaping_gain_kernel_counts_exactly_what_plain_ray_marching_counts():
+def test_information_gain_rays_count_unknown_cells_and_stop_at_obstacles():
     import math
 
-    import cv2
-
-    rng = np.random.default_rng(7)
-    n = 160
-    explored = np.zeros((n, n), bool)
-    explored[30:130, 20:140] = rng.random((100, 120)) > 0.08  # explored, with unknown speckles
-    obstacles = np.zeros((n, n), bool)
-    obstacles[30:130, 20:140] = rng.random((100, 120)) > 0.985
-    obstacles[60, 40:90] = True
-    explored |= obstacles
-    r0, c0 = 25, 15  # a crop; rays leave it, where everything is unknown
-    crop = (slice(r0, 135), slice(c0, 145))
-    vps = np.column_stack([rng.uniform(35, 125, 40), rng.uniform(25, 135, 40), rng.uniform(-math.pi, math.pi, 40)])
-    offsets = np.array([0, 7, 19, 40])
-    free = np.pad((explored[crop] & ~obstacles[crop]).astype(np.uint8), 1)
-    clear = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
-    stamp = np.zeros((n, n), np.int32)
-    args = (math.radians(39.5), math.radians(5.0), 60.0)
-    fast = K.path_gains(explored[crop], obstacles[crop], clear, r0, c0, vps, offsets, *args, stamp, 1)
-    ref_stamp = np.zeros((n, n), np.int32)
-    ref = [K.count_new_cells(explored, obstacles, vps[a:b], *args, ref_stamp, i + 1) for i, (a, b) in enumerate(zip(offsets[:-1], offsets[1:]))]
-    assert fast.tolist() == ref and min(ref) > 0
+    explored = np.zeros((60, 60), bool)
+    obstacles = np.zeros((60, 60), bool)
+    stamp = np.zeros((60, 60), np.int32)
+    one_ray = (0.0, math.radians(5.0), 20.0)  # zero FOV: one ray, 20 cells long
+    east = np.array([[30.0, 10.0, 0.0]])
+    assert K.count_new_cells(explored, obstacles, east, *one_ray, stamp, 1) == 20
+    explored[30, 11:16] = True  # 5 known free cells on the way: not new
+    assert K.count_new_cells(explored, obstacles, east, *one_ray, stamp, 2) == 15
+    obstacles[30, 20] = True  # a known obstacle ends the ray: cells 16..19 remain
+    assert K.count_new_cells(explored, obstacles, east, *one_ray, stamp, 3) == 4
+    # two viewpoints seeing the same cells count them once; the batched call agrees per frontier
+    twice = np.array([[30.0, 10.0, 0.0], [30.0, 12.0, 0.0]])
+    assert K.count_new_cells(explored, obstacles, twice, *one_ray, stamp, 4) == 4
+    gains = K.path_gains(explored, obstacles, np.concatenate([east, twice]), np.array([0, 1, 3]), *one_ray, stamp, 5)
+    assert gains.tolist() == [4, 4]

@@ -80,3 +80,11 @@ def test_benchmark_replays_any_valid_file_and_ends_with_a_json_line(tmp_path, ca
 def test_benchmark_rejects_a_bad_file_with_exit_code_2(tmp_path, capsys):
     assert bench_module().main([str(tmp_path / "missing.npz")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_benchmark_synthesises_its_own_walk(tmp_path, capsys):
+    saved = tmp_path / "walk.npz"
+    assert bench_module().main(["--synthetic", "6", "--save", str(saved), "--size-cells", "400", "--clock", "cpu"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["frames"] == 6 and out["image"] == [480, 640] and out["clock"] == "cpu"
+    assert load_frames(saved)["depth"].shape == (6, 480, 640)
