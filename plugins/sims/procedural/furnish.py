@@ -152,10 +152,10 @@ def _bedroom(pl: Placer, r: int) -> None:
 
 def _bathroom(pl: Placer, r: int) -> None:
     rng = pl.rng
-    toilet = pl.against_wall("toilet", r)
-    sink = pl.beside(toilet, "sink", gap=0.15) if toilet is not None and _maybe(rng, 0.6) else None
+    toilet = pl.against_wall("toilet", r, tries=80, access_m=0.3)
+    sink = pl.beside(toilet, "sink", gap=0.15) if toilet is not None and _maybe(rng, 0.7) else None
     if sink is None:
-        pl.against_wall("sink", r)
+        pl.against_wall("sink", r, tries=80, access_m=0.3)
     _wall_items(pl, r, [("bathtub", 0.5), ("shower", 0.4), ("trash_can", 0.6), ("plant", 0.15), ("cabinet", 0.15)])
     for _ in range(_n(rng, 1, 2)):
         pl.hang("towel", r, rng.uniform(1.1, 1.5))

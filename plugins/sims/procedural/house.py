@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aecnav_plugins.sims.procedural.floorplan import generate_floorplan
+from aecnav_plugins.sims.procedural.floorplan import FloorPlan, generate_floorplan
 from aecnav_plugins.sims.procedural.furnish import furnish
 from aecnav_plugins.sims.procedural.parts import (
     TEX_CARPET, TEX_PLANKS, TEX_PLASTER, TEX_TILES, Instance, Part, box, jitter,
@@ -153,7 +153,12 @@ def _walls(grid: np.ndarray, rooms: list[Room], doors: list[dict], height: float
 def generate_house(seed: int, index: int, min_rooms: int = 3, max_rooms: int = 10) -> House:
     """House ``index`` of the seeded set ``seed``: same arguments, same house, in any process."""
     rng = house_rng(seed, index)
-    plan = generate_floorplan(rng, min_rooms, max_rooms)
+    return house_from_plan(generate_floorplan(rng, min_rooms, max_rooms), rng, seed, index)
+
+
+def house_from_plan(plan: FloorPlan, rng: np.random.Generator, seed: int = 0, index: int = 0, furnished: bool = True,
+                    wall_height: float | None = None) -> House:
+    """Walls, materials and (if ``furnished``) furniture for a given floor plan (tests build known layouts with it)."""
     rooms = []
     wall_base = jitter(rng, WALL_COLORS[rng.integers(len(WALL_COLORS))], 0.03)
     for i, t in enumerate(plan.room_types):
@@ -161,10 +166,11 @@ def generate_house(seed: int, index: int, min_rooms: int = 3, max_rooms: int = 1
         wall = wall_base if rng.random() < 0.5 else jitter(rng, WALL_COLORS[rng.integers(len(WALL_COLORS))], 0.04)
         rooms.append(Room(i, t, jitter(rng, cols[rng.integers(len(cols))], 0.05), int(texs[rng.integers(len(texs))]), wall))
     doors = [{"a": int(a), "b": int(b), "p0": [float(v) for v in p0], "p1": [float(v) for v in p1]} for a, b, p0, p1 in plan.doors]
-    height = float(rng.uniform(2.5, 3.0))
+    height = float(rng.uniform(2.5, 3.0)) if wall_height is None else float(wall_height)
     placer = Placer(plan, rng)
     walls = _walls(plan.grid, rooms, doors, height, placer)
-    furnish(placer)
+    if furnished:
+        furnish(placer)
     return House(int(seed), int(index), plan.grid, rooms, doors, walls, height, placer.instances)
 
 

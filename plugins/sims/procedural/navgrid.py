@@ -23,39 +23,51 @@ CLIMB_M = 0.05
 """Parts entirely below this height (rugs, floors) do not block the agent."""
 
 
+# 16-connected moves (dr, dc) and, for knight moves, the two cells they pass through; 8-connected
+# grids overestimate Euclidean lengths by up to 8 %, 16-connected ones by under 3 %.
+_MOVES = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1),
+                   (-2, -1), (-2, 1), (2, -1), (2, 1), (-1, -2), (1, -2), (-1, 2), (1, 2)], np.int64)
+
+
 @njit(cache=True)
-def _dijkstra(passable, sources, cell_m):
-    """8-connected multi-source Dijkstra; passable (H, W) bool, sources (K, 2) int -> (H, W) float32 metres (inf unreachable)."""
+def _dijkstra(passable, sources, cell_m, moves):
+    """16-connected multi-source Dijkstra; passable (H, W) bool, sources (K, 2) int -> (H, W) float32 metres (inf unreachable)."""
     h, w = passable.shape
     dist = np.full((h, w), np.inf, np.float32)
     heap = [(np.float32(0.0), np.int64(0))]
     heap.pop()
     for k in range(sources.shape[0]):
         r, c = sources[k, 0], sources[k, 1]
-        if passable[r, c] and dist[r, c] > 0:
+        if 0 <= r < h and 0 <= c < w and passable[r, c] and dist[r, c] > 0:
             dist[r, c] = 0.0
             heap.append((np.float32(0.0), np.int64(r * w + c)))
     heapq.heapify(heap)
-    diag = np.float32(cell_m * math.sqrt(2.0))
-    straight = np.float32(cell_m)
+    cost = np.empty(moves.shape[0], np.float32)
+    for m in range(moves.shape[0]):
+        cost[m] = cell_m * math.sqrt(moves[m, 0] ** 2 + moves[m, 1] ** 2)
     while len(heap) > 0:
         d, idx = heapq.heappop(heap)
         r, c = idx // w, idx % w
         if d > dist[r, c]:
             continue
-        for dr in range(-1, 2):
-            for dc in range(-1, 2):
-                if dr == 0 and dc == 0:
-                    continue
-                rr, cc = r + dr, c + dc
-                if rr < 0 or cc < 0 or rr >= h or cc >= w or not passable[rr, cc]:
-                    continue
-                if dr != 0 and dc != 0 and not (passable[r, cc] and passable[rr, c]):
+        for m in range(moves.shape[0]):
+            dr, dc = moves[m, 0], moves[m, 1]
+            rr, cc = r + dr, c + dc
+            if rr < 0 or cc < 0 or rr >= h or cc >= w or not passable[rr, cc]:
+                continue
+            if abs(dr) == 1 and abs(dc) == 1:
+                if not (passable[r, cc] and passable[rr, c]):
                     continue  # no corner cutting
-                nd = d + (diag if dr != 0 and dc != 0 else straight)
-                if nd < dist[rr, cc]:
-                    dist[rr, cc] = nd
-                    heapq.heappush(heap, (nd, np.int64(rr * w + cc)))
+            elif abs(dr) + abs(dc) == 3:
+                # a knight move passes through the two cells along its longer axis
+                sr, sc = (dr // 2, dc) if abs(dr) == 2 else (dr, dc // 2)
+                ar, ac = (dr // 2, 0) if abs(dr) == 2 else (0, dc // 2)
+                if not (passable[r + sr, c + sc] and passable[r + ar, c + ac]):
+                    continue
+            nd = d + cost[m]
+            if nd < dist[rr, cc]:
+                dist[rr, cc] = nd
+                heapq.heappush(heap, (nd, np.int64(rr * w + cc)))
     return dist
 
 
@@ -115,11 +127,11 @@ class NavGrid:
         return bool(np.all(self.is_navigable(pts)))
 
     def distance_field(self, source_cells: np.ndarray) -> np.ndarray:
-        """Geodesic metres from the nearest of (K, 2) int source cells over navigable cells: (H, W) float32, inf unreachable."""
+        """Geodesic metres (16-connected Dijkstra, < 3 % over Euclidean) from the nearest of (K, 2) int source cells over navigable cells: (H, W) float32, inf unreachable."""
         src = np.asarray(source_cells, np.int64).reshape(-1, 2)
         if len(src) == 0:
             return np.full(self.shape, np.inf, np.float32)
-        return _dijkstra(self.navigable, src, self.cell_m)
+        return _dijkstra(self.navigable, src, self.cell_m, _MOVES)
 
     def lookup(self, field: np.ndarray, xy: np.ndarray) -> float:
         """The field's value at the cell of point xy (inf outside the grid)."""

@@ -217,6 +217,13 @@ class ProceduralWorld(World):
         pts = np.concatenate(vps) if vps else np.zeros((0, 3))
         return (pts @ ep["ep_from_house"][:3, :3].T + ep["ep_from_house"][:3, 3])[:, :2]
 
+    def set_agent_pose(self, x: float, y: float, yaw: float) -> Observation:
+        """Put the agent at (x, y, yaw) of the house frame (tests and tools; adds no path length)."""
+        if not self._ep["scene"].nav.is_navigable(np.array([x, y])):
+            raise ValueError(f"({x:.2f}, {y:.2f}) is not navigable")
+        self._ep["xy"], self._ep["yaw"] = np.array([float(x), float(y)]), float(yaw)
+        return self._observe()
+
     def agent_pose_house(self) -> tuple[float, float, float]:
         """(x, y, yaw) of the agent in the house frame."""
         return float(self._ep["xy"][0]), float(self._ep["xy"][1]), float(self._ep["yaw"])
