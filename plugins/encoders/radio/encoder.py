@@ -109,7 +109,10 @@ class RadioEncoder(Encoder):
         if s.sam3_adaptor:
             if s.sam3_adaptor not in inner.adaptors:
                 raise ValueError(f"{BACKEND}: the model has no '{s.sam3_adaptor}' adaptor (has: {list(inner.adaptors)})")
-            self.sam3 = DeferredAdaptor(inner.adaptors[s.sam3_adaptor], self._autocast)
+            adaptor = inner.adaptors[s.sam3_adaptor]
+            if isinstance(adaptor, DeferredAdaptor):  # a model shared with an earlier encoder
+                adaptor = adaptor.inner
+            self.sam3 = DeferredAdaptor(adaptor, self._autocast)
             inner.adaptors[s.sam3_adaptor] = self.sam3
         self.model = model.to(self.device).eval()
         self.language = inner.adaptors[s.language_adaptor]
