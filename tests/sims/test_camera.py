@@ -81,3 +81,24 @@ def test_custom_resolution_and_fov_change_the_intrinsics_not_the_geometry():
     assert out["depth_m"].shape == (48, 64)
     assert abs(out["depth_m"][24, 32] - (4.0 - WALL_HALF_M - 1.0)) < 2e-3
     assert abs(cam.hfov_deg - 60.0) < 1e-9
+
+
+def test_adaptive_rays_render_the_same_frame_as_one_ray_per_pixel():
+    from aecnav_plugins.sims.procedural.house import generate_house
+    from aecnav_plugins.sims.procedural.navgrid import NavGrid
+
+    house = generate_house(0, 2)
+    mesh, nav = build_mesh(house), NavGrid(house)
+    full, adaptive = Renderer(mesh, house.grid, 1, adaptive=False), Renderer(mesh, house.grid, 1, adaptive=True)
+    cam = CameraIntrinsics.from_hfov(320, 240, 79.0)
+    cells = np.argwhere(nav.navigable)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        x, y = nav.to_xy(cells[rng.integers(len(cells))])
+        T = cam_pose(x, y, rng.uniform(-math.pi, math.pi), 0.88)
+        a, b = full.render(cam, T), adaptive.render(cam, T)
+        same = a["instance_ids"] == b["instance_ids"]
+        assert same.mean() > 0.999
+        np.testing.assert_allclose(a["depth_m"][same], b["depth_m"][same], atol=1e-3)
+        assert np.abs(a["rgb"].astype(int) - b["rgb"].astype(int))[same].mean() < 2.0
+        assert adaptive.last_ray_share < 0.6

@@ -12,6 +12,7 @@ import open3d as o3d
 from numba import njit
 
 from aecnav_cli.kinds import CameraIntrinsics
+from aecnav_plugins.sims.procedural.adaptive import coarse_index, scatter, upsample
 from aecnav_plugins.sims.procedural.mesh import HouseMesh
 
 _INVALID = np.uint32(0xFFFFFFFF)
@@ -48,7 +49,7 @@ def _texture(tex, a, b, hz):
             return 0.62
         return 0.93 + 0.07 * _hash(np.floor(a / 0.4), np.floor(b / 0.4))
     if tex == 4:  # plaster: soft blotches
-        return 0.92 + 0.08 * _noise(a * 2.5, b * 2.5) + 0.03 * _noise(a * 20.0, b * 20.0)
+        return 0.92 + 0.08 * _noise(a * 2.5, b * 2.5) + 0.03 * (_hash(np.floor(a * 25.0), np.floor(b * 25.0)) - 0.5)
     if tex == 5:  # planks, 0.15 m wide, staggered joints
         j = np.floor(b / 0.15)
         fb = b / 0.15 - j
@@ -123,8 +124,8 @@ def make_rays(dirs_cam, R, t, out):
 class Renderer:
     """Renders one house from any camera pose; the BVH is built once per house."""
 
-    def __init__(self, mesh: HouseMesh, room_grid: np.ndarray, nthreads: int = 0):
-        self.mesh, self.nthreads = mesh, int(nthreads)
+    def __init__(self, mesh: HouseMesh, room_grid: np.ndarray, nthreads: int = 0, adaptive: bool = False):
+        self.mesh, self.nthreads, self.adaptive = mesh, int(nthreads), bool(adaptive)
         self.room_grid = np.ascontiguousarray(room_grid, np.int16)
         self.scene = o3d.t.geometry.RaycastingScene()
         self.scene.add_triangles(o3d.core.Tensor(mesh.vertices), o3d.core.Tensor(mesh.triangles))
@@ -153,6 +154,19 @@ class Renderer:
         out[ok] = self.mesh.tri_instance[hit["primitive_ids"][ok]]
         return out
 
+    def _cast_adaptive(self, rays: np.ndarray, h: int, w: int) -> dict[str, np.ndarray]:
+        """Primary hits of every pixel from casts at every other pixel plus the pixels where they disagree (adaptive.py)."""
+        if getattr(self, "_coarse_shape", None) != (h, w):
+            self._coarse, self._coarse_shape = coarse_index(h, w), (h, w)
+        lo = self.cast(rays[self._coarse])
+        t, prim, nrm = np.empty(h * w, np.float32), np.empty(h * w, np.uint32), np.empty((h * w, 3), np.float32)
+        need = upsample(lo["t_hit"], lo["primitive_ids"], lo["primitive_normals"], h, w, t, prim, nrm)
+        if len(need):
+            fine = self.cast(rays[need])
+            scatter(need, fine["t_hit"], fine["primitive_ids"], fine["primitive_normals"], t, prim, nrm)
+        self.last_ray_share = (len(self._coarse) + len(need)) / (h * w)
+        return {"t_hit": t, "primitive_ids": prim, "primitive_normals": nrm}
+
     def render(self, camera: CameraIntrinsics, pose_house_from_cam: np.ndarray) -> dict[str, np.ndarray]:
         """rgb (H, W, 3) uint8, depth_m (H, W) float32 (planar z; < depth_min -> 0, > depth_max -> depth_max),
         instance_ids (H, W) int32 (0 = structure), room_ids (H, W) int16 (-1 = none)."""
@@ -160,8 +174,8 @@ class Renderer:
         rays = self._rays
         make_rays(dirs, np.ascontiguousarray(pose_house_from_cam[:3, :3], np.float32),
                   np.ascontiguousarray(pose_house_from_cam[:3, 3], np.float32), rays)
-        hit = self.cast(rays)
         n, (h, w) = len(rays), (camera.height, camera.width)
+        hit = self._cast_adaptive(rays, h, w) if self.adaptive else self.cast(rays)
         rgb, depth = np.empty((n, 3), np.uint8), np.empty(n, np.float32)
         inst, room = np.empty(n, np.int32), np.empty(n, np.int16)
         shade_kernel(hit["t_hit"], hit["primitive_ids"], hit["primitive_normals"], rays, self.mesh.tri_color, self.mesh.tri_tex,

@@ -27,10 +27,10 @@ class Scene:
     """A house ready to render and score. Built once per house and cached by the world."""
 
     def __init__(self, house: House, scene_id: str, nav_cell_m: float, agent_radius: float, agent_height: float,
-                 camera_height: float, viewpoint_radius: float, render_threads: int = 0):
+                 camera_height: float, viewpoint_radius: float, render_threads: int = 0, adaptive_rays: bool = True):
         self.house, self.scene_id = house, scene_id
         self.mesh = build_mesh(house)
-        self.renderer = Renderer(self.mesh, house.grid, render_threads)
+        self.renderer = Renderer(self.mesh, house.grid, render_threads, adaptive_rays)
         self.nav = NavGrid(house, nav_cell_m, agent_radius, agent_height)
         self.camera_height, self.viewpoint_radius = camera_height, viewpoint_radius
         self._goals: dict[str, list[ObjectGoal]] = {}

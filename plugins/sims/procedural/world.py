@@ -78,7 +78,7 @@ class ProceduralWorld(World):
                 gen = (self._set.extra.get("aecnav", {}) if self._set else {}) or {}
                 house = generate_house(int(m.group(1)), int(m.group(2)), gen.get("min_rooms", s.min_rooms), gen.get("max_rooms", s.max_rooms))
             self._scenes[scene_id] = Scene(house, scene_id, s.nav_cell_m, s.agent_radius, s.agent_height, s.camera_height,
-                                           s.viewpoint_radius, s.render_threads)
+                                           s.viewpoint_radius, s.render_threads, s.adaptive_rays)
         return self._scenes[scene_id]
 
     def episode_set(self) -> ObjectNavSet:

@@ -1,0 +1,71 @@
+"""Adaptive primary rays: cast every other pixel, then only where neighbours disagree.
+
+A pixel between four cast samples that hit the *same triangle* lies on that triangle too (the
+triangle is convex), so its hit is interpolated instead of cast: the same primitive and normal, and
+the planar depth from bilinear interpolation of 1 / z, which is exact on a plane seen through a
+pinhole (1 / z is affine in the pixel coordinates). Every other pixel (object edges, texture of
+different triangles, the last row and column) is cast. Only a feature thinner than two pixels that
+falls entirely between samples of one triangle can be missed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_INVALID = 0xFFFFFFFF
+
+
+def coarse_index(h: int, w: int) -> np.ndarray:
+    """(h2 * w2,) flat indices of the pixels (2i, 2j) of an (h, w) image, row-major."""
+    rows, cols = np.arange(0, h, 2), np.arange(0, w, 2)
+    return (rows[:, None] * w + cols[None, :]).ravel()
+
+
+@njit(cache=True)
+def upsample(t_lo, prim_lo, n_lo, h, w, t, prim, nrm):
+    """Fill full-resolution (h * w) hit arrays from the coarse casts; return flat indices that still need a ray.
+
+    t_lo (h2 * w2,) float32, prim_lo (h2 * w2,) uint32, n_lo (h2 * w2, 3) float32 at pixels (2i, 2j);
+    t, prim, nrm: outputs of h * w entries.
+    """
+    h2, w2 = (h + 1) // 2, (w + 1) // 2
+    need = np.empty(h * w, np.int64)
+    k = 0
+    for r in range(h):
+        r0 = r // 2
+        r1 = r0 + (r & 1)
+        for c in range(w):
+            c0 = c // 2
+            c1 = c0 + (c & 1)
+            i = r * w + c
+            a = r0 * w2 + c0
+            if (r & 1) == 0 and (c & 1) == 0:
+                t[i], prim[i] = t_lo[a], prim_lo[a]
+                nrm[i, 0], nrm[i, 1], nrm[i, 2] = n_lo[a, 0], n_lo[a, 1], n_lo[a, 2]
+                continue
+            if r1 >= h2 or c1 >= w2:
+                need[k] = i
+                k += 1
+                continue
+            b, cc, d = r0 * w2 + c1, r1 * w2 + c0, r1 * w2 + c1
+            p = prim_lo[a]
+            if (p == _INVALID or prim_lo[b] != p or prim_lo[cc] != p or prim_lo[d] != p
+                    or min(min(t_lo[a], t_lo[b]), min(t_lo[cc], t_lo[d])) <= 1e-6):
+                need[k] = i
+                k += 1
+                continue
+            fr, fc = 0.5 * (r & 1), 0.5 * (c & 1)
+            inv = ((1 - fr) * ((1 - fc) / t_lo[a] + fc / t_lo[b]) + fr * ((1 - fc) / t_lo[cc] + fc / t_lo[d]))
+            t[i], prim[i] = 1.0 / inv, p
+            nrm[i, 0], nrm[i, 1], nrm[i, 2] = n_lo[a, 0], n_lo[a, 1], n_lo[a, 2]
+    return need[:k]
+
+
+@njit(cache=True)
+def scatter(idx, t_src, prim_src, n_src, t, prim, nrm):
+    """Write the hits of the refinement casts back to their pixels."""
+    for j in range(idx.shape[0]):
+        i = idx[j]
+        t[i], prim[i] = t_src[j], prim_src[j]
+        nrm[i, 0], nrm[i, 1], nrm[i, 2] = n_src[j, 0], n_src[j, 1], n_src[j, 2]

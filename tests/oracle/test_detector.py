@@ -1,0 +1,121 @@
+"""The oracle detector's error model against its settings (statistical tests with tolerances)."""
+
+import numpy as np
+import pytest
+
+from aecnav_cli.kinds import Features
+from aecnav_plugins.detectors.oracle.detector import OracleDetector, ragged
+from aecnav_plugins.detectors.oracle.settings import OracleDetectorSettings
+from aecnav_plugins.detectors.oracle.similarity import normalize, similarity
+from tests.oracle.frames import CENTRE, frame
+
+N = 3000
+FEATS = Features(0.0)
+
+
+def _tol(p: float, n: int) -> float:
+    return 4.5 * np.sqrt(p * (1 - p) / n) + 1e-3  # 4.5 sigma of a binomial share
+
+
+def _run(det, obs, n=N):
+    return [det.detect(obs, FEATS) for _ in range(n)]
+
+
+@pytest.mark.parametrize("p_miss", [0.2, 0.5])
+def test_miss_rate_matches_p_miss(p_miss):
+    det = OracleDetector(OracleDetectorSettings(p_miss=p_miss, fp_rate=0.0))
+    det.reset("chair", [], seed=1)
+    obs = frame([("chair", CENTRE, 1.5)])
+    missed = np.mean([not any(d.mask[60, 80] for d in ds) for ds in _run(det, obs)])
+    assert abs(missed - p_miss) < _tol(p_miss, N)
+
+
+@pytest.mark.parametrize("fp_rate", [0.05, 0.2])
+def test_false_positive_rate_matches_fp_rate(fp_rate):
+    det = OracleDetector(OracleDetectorSettings(fp_rate=fp_rate))
+    det.reset("chair", ["bench"], seed=2)
+    obs = frame([("towel", CENTRE, 2.0)])  # unrelated to both prompts
+    per_frame = [len(ds) for ds in _run(det, obs)]
+    assert max(per_frame) <= 1
+    assert abs(np.mean(per_frame) - fp_rate) < _tol(fp_rate, N)
+
+
+def test_true_goal_scores_high_on_the_goal_prompt():
+    det = OracleDetector(OracleDetectorSettings(p_miss=0.0, fp_rate=0.0))
+    scores = []
+    for seed in range(300):  # many episodes: the per-instance bias varies too
+        det.reset("chair", ["armchair"], seed)
+        scores += [d.goal_score for ds in _run(det, frame([("chair", CENTRE, 1.5)]), 5) for d in ds]
+    q10, q50, q90 = np.percentile(scores, [10, 50, 90])
+    assert 0.55 < q10 and 0.7 < q50 < 0.85 and q90 < 0.95
+
+
+def test_confuser_scores_high_on_its_own_prompt_and_sometimes_passes_as_the_goal():
+    det = OracleDetector(OracleDetectorSettings(p_miss=0.0, fp_rate=0.0))
+    g, c = [], []
+    for seed in range(300):
+        det.reset("chair", ["armchair", "bench"], seed)
+        for ds in _run(det, frame([("armchair", CENTRE, 1.5)]), 5):
+            g += [d.goal_score for d in ds]
+            c += [d.confuser_score for d in ds]
+            assert all(d.confuser_label == "armchair" or d.confuser_score < 0.75 for d in ds)
+    g, c = np.array(g), np.array(c)
+    assert 0.45 < np.median(g) < 0.7  # looks like a chair
+    assert np.mean(c > g) > 0.85  # but more like an armchair
+    assert 0.2 < np.mean(g > 0.6) < 0.7  # and now and then passes as one
+
+
+def test_scores_fall_with_distance_and_truncation():
+    det = OracleDetector(OracleDetectorSettings(p_miss=0.0, fp_rate=0.0, score_noise_std=0.0))
+    det.reset("bed", [], 3)
+    near = det.detect(frame([("bed", CENTRE, 1.0)]), FEATS)[0].goal_score
+    far = det.detect(frame([("bed", CENTRE, 5.0)]), FEATS)[0].goal_score
+    cut = det.detect(frame([("bed", (40, 80, 0, 40), 1.0)]), FEATS)[0].goal_score
+    assert far < near - 0.1 and cut < near - 0.05
+
+
+def test_small_and_unrelated_instances_are_not_detected():
+    det = OracleDetector(OracleDetectorSettings(p_miss=0.0, fp_rate=0.0))
+    det.reset("toilet", ["sink"], 4)
+    assert det.detect(frame([("toilet", (10, 12, 10, 12), 1.0)]), FEATS) == []  # 4 px
+    assert det.detect(frame([("bed", CENTRE, 1.0)]), FEATS) == []
+
+
+def test_masks_follow_the_instance_with_a_ragged_edge():
+    det = OracleDetector(OracleDetectorSettings(p_miss=0.0, fp_rate=0.0))
+    det.reset("sofa", [], 5)
+    d = det.detect(frame([("sofa", CENTRE, 2.0)]), FEATS)[0]
+    truth = np.zeros_like(d.mask)
+    truth[40:80, 60:100] = True
+    iou = (d.mask & truth).sum() / (d.mask | truth).sum()
+    assert 0.85 < iou < 1.0
+    assert d.box_xyxy is not None and abs(d.box_xyxy[0] - 60) <= 1 and abs(d.box_xyxy[2] - 100) <= 1
+    assert np.array_equal(ragged(truth, 0.0, np.random.default_rng(0)), truth)
+
+
+def test_same_seed_same_detections_other_seed_other_detections():
+    obs = frame([("chair", CENTRE, 2.0), ("bench", (40, 80, 110, 150), 2.5)])
+
+    def run(seed):
+        det = OracleDetector()
+        det.reset("Chair", ["bench", "stool"], seed)
+        return [(round(d.goal_score, 12), round(d.confuser_score, 12), int(d.mask.sum())) for ds in _run(det, obs, 30) for d in ds]
+
+    assert run(7) == run(7) and run(7) != run(8)
+
+
+def test_prompt_names_are_normalised():
+    assert normalize("Potted plant") == "plant" and normalize("TV") == "tv_monitor" and normalize("couch") == "sofa"
+    assert normalize("tv monitor") == "tv_monitor" and normalize("trash can") == "trash_can"
+    assert similarity("chair", "office chair") > 0.8 and similarity("chair", "table|chair") == 1.0
+    assert similarity("bench", "chair") == similarity("chair", "bench") > 0.3
+    assert similarity("bed", "coffee machine") < 0.1
+
+
+def test_detect_without_truth_is_a_clear_error():
+    det = OracleDetector()
+    det.reset("chair", [], 0)
+    obs = frame([])
+    obs.truth = None
+    with pytest.raises(ValueError, match="ground truth"):
+        det.detect(obs, FEATS)
