@@ -2,7 +2,7 @@
 
     python benchmarks/perception.py                    # CPU: reduced random-weight architectures
     python benchmarks/perception.py --device cuda      # GPU: real weights when present, else full-size random
-    python benchmarks/perception.py --pairs radio-sam3,siglip2-sam3 --frames 20
+    python benchmarks/perception.py --pairs radio-sam3,siglip2-sam3 --frames 20     # pairs: radio-sam3, siglip2-sam3, blip2-yolo-mobilesam
 
 Each pair is built with real weights when they load (``BackendUnavailable`` otherwise); without
 them it uses the real architecture with random weights, at full size on CUDA and reduced on CPU
@@ -134,7 +134,7 @@ def build_pair(name: str, device: str, full: bool) -> tuple[Any, Any, str]:
     from aecnav_plugins.detectors.sam3 import Sam3Settings
     from aecnav_plugins.detectors.sam3.detector import Sam3Detector
 
-    if name in ("radio-sam3", "radio-sam3-nogate"):
+    if name == "radio-sam3":
         from aecnav_plugins.encoders.radio import RadioSettings
         from aecnav_plugins.encoders.radio.encoder import RadioEncoder
 
@@ -221,7 +221,7 @@ def build_pair(name: str, device: str, full: bool) -> tuple[Any, Any, str]:
             print(f"  yolo-mobilesam unavailable: {exc}", file=sys.stderr)
             det = None
         return enc, det, what
-    raise ValueError(f"unknown pair {name!r}; choose from radio-sam3, radio-sam3-nogate, siglip2-sam3, blip2-yolo-mobilesam")
+    raise ValueError(f"unknown pair {name!r}; choose from radio-sam3, siglip2-sam3, blip2-yolo-mobilesam")
 
 
 def frame(rng: np.random.Generator, h: int = 480, w: int = 640) -> Observation:
@@ -266,7 +266,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--device", default="auto", help="auto, cpu or cuda")
     ap.add_argument("--frames", type=int, default=0, help="timed frames per pair (default 20 on CUDA, 3 on CPU)")
-    ap.add_argument("--pairs", default="radio-sam3,radio-sam3-nogate,siglip2-sam3,blip2-yolo-mobilesam")
+    ap.add_argument("--pairs", default="radio-sam3,siglip2-sam3,blip2-yolo-mobilesam")
     ap.add_argument("--full", action="store_true", help="full-size random architectures on CPU too (slow)")
     args = ap.parse_args(argv)
     cuda = torch.cuda.is_available() and args.device != "cpu"
@@ -280,14 +280,14 @@ def main(argv: list[str] | None = None) -> int:
         with torch.inference_mode():
             enc, det, what = build_pair(name, device, full)
             t = time_pair(enc, det, frames, device)
-        skip = PAPER_SKIP if name == "radio-sam3" else 0.0
-        row = {"pair": name, "model": what, **{f"{k}_ms": round(v, 2) for k, v in t.items()},
-               "skip_rate": skip, "step_ms": round(t["encode"] + t["gate"] + (1 - skip) * t["detect"], 2)}
-        rows.append(row)
+        # the C-RADIO pair gives two Table III rows from one measurement: gated (the paper's skip rate) and no gate
+        for row_name, skip in ([("radio-sam3 gate 0.08", PAPER_SKIP), ("radio-sam3 no gate", 0.0)] if name == "radio-sam3" else [(name, 0.0)]):
+            rows.append({"pair": row_name, "model": what, **{f"{k}_ms": round(v, 2) for k, v in t.items()},
+                         "skip_rate": skip, "step_ms": round(t["encode"] + t["gate"] + (1 - skip) * t["detect"], 2)})
         del enc, det
         if cuda:
             torch.cuda.empty_cache()
-    paper = {"radio-sam3": "C-RADIO + gate 0.08", "radio-sam3-nogate": "C-RADIO (no gate)", "blip2-yolo-mobilesam": "BLIP-2 + YOLOv7 + MobileSAM"}
+    paper = {"radio-sam3 gate 0.08": "C-RADIO + gate 0.08", "radio-sam3 no gate": "C-RADIO (no gate)", "blip2-yolo-mobilesam": "BLIP-2 + YOLOv7 + MobileSAM"}
     print(f"\ndevice: {torch.cuda.get_device_name() if cuda else 'cpu'} ({torch.get_num_threads()} threads); {frames} frames, medians in ms")
     print(f"{'pair':22} {'encode':>9} {'gate':>7} {'detect':>9} {'skip':>5} {'step':>9} {'paper s/step':>12}  model")
     for r in rows:
