@@ -2,8 +2,8 @@
 belief that goal, confuser and miss evidence move; the stop rule reads the beliefs.
 
 Per frame, each detection (mask, s_g, s_conf) with max(s_g, s_conf) >= tau_det is back-projected
-through depth into world points (every ``mask_stride``-th pixel, outliers removed, voxel-downsampled)
-and joins the nearest cluster if that is closer than ``r_assoc``; otherwise it starts a new cluster
+through depth into world points (every ``mask_stride``-th pixel off the mask's edge, outliers
+removed, voxel-downsampled) and joins the nearest cluster if that is closer than ``r_assoc``; otherwise it starts a new cluster
 at l = 0 that this observation updates at once. Then
 
     l <- clamp(l + dl_sem + dl_miss, l_min, l_max)
@@ -49,25 +49,42 @@ _EPS = 1e-9  # so that s_g = s_conf + delta, written in decimals, takes the bran
 
 
 def backproject_mask(
-    mask: np.ndarray, depth_m: np.ndarray, camera: CameraIntrinsics, pose_world_from_cam: np.ndarray, stride: int = 4
+    mask: np.ndarray,
+    depth_m: np.ndarray,
+    camera: CameraIntrinsics,
+    pose_world_from_cam: np.ndarray,
+    stride: int = 4,
+    erode_px: int = 0,
 ) -> np.ndarray:
     """World points of a mask's pixels with valid depth.
 
     mask: (H, W) bool; depth_m: (H, W) float32, metres, 0 = invalid; pose_world_from_cam: (4, 4).
-    Every ``stride``-th pixel in each direction is used (all pixels if that leaves too few).
+    Every ``stride``-th pixel in each direction is used, and only pixels whose neighbours ``erode_px``
+    away (up, down, left, right) are in the mask too: a 1-pixel error of the mask's edge lands on the
+    background, metres away in depth. A mask too thin for that is used at full resolution, then whole.
     Returns (N, 3) float64, world metres.
     """
-    def valid_pixels(s: int):
-        d = depth_m[::s, ::s]
-        return np.nonzero(mask[::s, ::s] & (d >= camera.depth_min_m) & (d <= camera.depth_max_m))
+    h, w = mask.shape
 
-    s = max(int(stride), 1)
-    rows, cols = valid_pixels(s)
-    if rows.size < _MIN_STRIDED_POINTS and s > 1:
-        s = 1
-        rows, cols = valid_pixels(1)
-    v = rows * s
-    u = cols * s
+    def sample(s: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+        d = depth_m[::s, ::s]
+        rows, cols = np.nonzero(mask[::s, ::s] & (d >= camera.depth_min_m) & (d <= camera.depth_max_m))
+        v, u = rows * s, cols * s
+        if k > 0 and len(v):
+            inner = (
+                mask[np.maximum(v - k, 0), u]
+                & mask[np.minimum(v + k, h - 1), u]
+                & mask[v, np.maximum(u - k, 0)]
+                & mask[v, np.minimum(u + k, w - 1)]
+            )
+            v, u = v[inner], u[inner]
+        return v, u
+
+    s, k = max(int(stride), 1), max(int(erode_px), 0)
+    for s_try, k_try in dict.fromkeys([(s, k), (1, k), (1, 0)]):
+        v, u = sample(s_try, k_try)
+        if len(v) >= _MIN_STRIDED_POINTS:
+            break
     z = depth_m[v, u].astype(np.float64)
     pts_c = np.stack([(u - camera.cx) * z / camera.fx, (v - camera.cy) * z / camera.fy, z], axis=1)
     return pts_c @ pose_world_from_cam[:3, :3].T + pose_world_from_cam[:3, 3]
@@ -269,8 +286,9 @@ class Evidence:
 
     def instance_points(self, det: Detection, obs: Observation) -> np.ndarray:
         """The cleaned world points (N, 3) of one detection's mask."""
-        pts = backproject_mask(det.mask, obs.depth_m, obs.camera, obs.pose_world_from_cam, self.cfg.mask_stride)
-        return voxel_downsample(remove_outliers(pts, self.cfg.outlier_std), self.cfg.voxel_size)
+        cfg = self.cfg
+        pts = backproject_mask(det.mask, obs.depth_m, obs.camera, obs.pose_world_from_cam, cfg.mask_stride, cfg.mask_erode_px)
+        return voxel_downsample(remove_outliers(pts, cfg.outlier_std), cfg.voxel_size)
 
     def _new_cluster(self, pts: np.ndarray) -> Cluster:
         c = Cluster(id=self._next_id, points_w=pts, history=deque(maxlen=self.cfg.stop_window))

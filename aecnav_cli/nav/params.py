@@ -50,6 +50,7 @@ class EvidenceConfig(_Section):
     max_points_per_cluster: int = Field(2000, description="cap on stored points per cluster (random subsample beyond)")
     outlier_std: float = Field(2.0, description="drop instance points farther than this many std from the median distance")
     mask_stride: int = Field(4, description="back-project every n-th mask pixel in each direction (speed)")
+    mask_erode_px: int = Field(1, description="skip mask pixels within this many pixels of the mask's edge: edge pixels often see what lies behind or beside the object")
     rho_radius: float = Field(0.1, description="rho_k of Eq. 6 = share of the instance's points with a cluster point within this radius, metres")
     occlusion_margin: float = Field(0.2, description="a cluster point counts as visible (v_k, Eq. 7) unless it lies this far (m) behind the measured depth")
 

@@ -216,3 +216,18 @@ def test_thin_masks_fall_back_to_full_resolution():
     thin[rows.min() : rows.max() + 1, cols.min() + 1] = True  # one pixel column, off the stride grid
     pts = backproject_mask(thin, obs.depth_m, obs.camera, obs.pose_world_from_cam, stride=4)
     assert len(pts) == thin.sum()
+
+
+def test_a_ragged_mask_edge_on_the_object_in_front_adds_no_points():
+    table = ((2.0, -0.6, 0.0), (2.4, 0.6, 0.45))  # low, in front of the chair
+    obs, ids = frame([CHAIR, table], pose(0.0, 0.0))
+    chair = ids == 1
+    rows, cols = np.nonzero(chair)
+    edge = np.zeros_like(chair)
+    bottom = rows.max()
+    edge[bottom + 1, cols.min() : cols.max() + 1] = True  # one row of table pixels under the chair's mask
+    assert (ids[edge] == 2).all()
+    for erode, expect_table_points in ((0, True), (1, False)):
+        ev = Evidence(EvidenceConfig(mask_erode_px=erode, mask_stride=1, outlier_std=0.0))
+        pts = ev.instance_points(Detection(chair | edge, 0.7, 0.45), obs)
+        assert ((pts[:, 0] < 2.7).any()) == expect_table_points
