@@ -10,8 +10,9 @@ The frames file is an ``.npz`` with
                  z forward); world z up, the floor at camera z minus MapConfig.camera_height
     fx, fy, cx, cy  scalars, pinhole intrinsics in pixels
     rgb          optional (N, H, W, 3) uint8
-    scene_score  optional (N,) float (0 when absent)
-    depth_min, depth_max  optional scalars, metres (0.5 and 5.0 when absent)
+    scene_score  optional (N,) float (0 when absent; NaN: no value-map update that frame)
+    depth_min, depth_max  optional scalars, metres (0.5 and 5.0 when absent; depth_min_m and
+                 depth_max_m are read too, so the episode runner's --record-frames files replay)
     camera_height optional scalar, metres over the floor (0.88 when absent)
 (`aecnav_cli.nav._grid_frames.load_frames` reads and validates it.) ``--synthetic N`` renders a
 camera walking through a made-up box house instead (a 12 x 30 deg spin, then 0.25 m steps).

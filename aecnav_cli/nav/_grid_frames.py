@@ -6,8 +6,10 @@ A frames file is an ``.npz`` with:
                  forward), world z up, the floor at camera z minus the camera height
     fx, fy, cx, cy  scalars, pinhole intrinsics in pixels
     rgb          optional (N, H, W, 3) uint8
-    scene_score  optional (N,) float, the encoder's scene score per frame (0 when absent)
-    depth_min, depth_max  optional scalars, the sensor range in metres (0.5 and 5.0 when absent)
+    scene_score  optional (N,) float, the encoder's scene score per frame (0 when absent; NaN = the
+                 encoder did not run: the value map is left as it is)
+    depth_min, depth_max  optional scalars, the sensor range in metres (0.5 and 5.0 when absent;
+                 also read as depth_min_m, depth_max_m, the names `aecnav run --record-frames` writes)
     camera_height optional scalar, the camera's height over the floor in metres (0.88 when absent)
 """
 
@@ -65,8 +67,9 @@ def load_frames(path: str | os.PathLike) -> dict:
         score = np.asarray(z["scene_score"], dtype=np.float64).reshape(-1)
         if score.shape != (n,):
             raise ValueError(f"frames file {path}: scene_score must be ({n},), got {score.shape}")
-    dmin = float(z["depth_min"]) if "depth_min" in z.files else 0.5
-    dmax = float(z["depth_max"]) if "depth_max" in z.files else 5.0
+    # depth_min / depth_max, or depth_min_m / depth_max_m as the episode runner's --record-frames writes
+    dmin = next((float(z[k]) for k in ("depth_min", "depth_min_m") if k in z.files), 0.5)
+    dmax = next((float(z[k]) for k in ("depth_max", "depth_max_m") if k in z.files), 5.0)
     if not (0 <= dmin < dmax):
         raise ValueError(f"frames file {path}: need 0 <= depth_min < depth_max, got {dmin}, {dmax}")
     cam_h = float(z["camera_height"]) if "camera_height" in z.files else 0.88

@@ -38,6 +38,8 @@ TANGENT_HALF_M = 0.25
 MIN_UNKNOWN_AREA_M2 = 1.0
 """Unknown pockets smaller than this (the insides of furniture, shadows behind a chair leg) count as
 known, as VLFM fills small unexplored blobs: they are not worth a trip."""
+SWITCH_CALLS = 3
+"""Calls in a row on which another frontier must beat the current one by switch_margin to take over."""
 PATIENCE_CALLS = 25
 """A target pursued this many calls without the path getting 0.25 m shorter is given up."""
 
@@ -102,6 +104,7 @@ class Explorer:
         self.current: Frontier | None = None
         self.blacklist: list[np.ndarray] = []
         self._progress: tuple[np.ndarray, float, int] | None = None
+        self._challenges = 0
         self._stamp_id = 0
         self._stamp.fill(0)
 
@@ -287,7 +290,8 @@ class Explorer:
         return max(others, key=lambda f: f.utility) if others else chosen
 
     def _hysteresis(self, cands: list[Frontier], best: Frontier, maps: TopDownMaps, agent_xy) -> Frontier:
-        """Keep the previous frontier unless ``best`` beats it by switch_margin; blacklist reached targets."""
+        """Keep the previous frontier unless ``best`` beats it by switch_margin (SWITCH_CALLS calls in a
+        row); blacklist a target the agent stands on while its frontier persists."""
         prev = self.current
         if prev is None:
             return best
@@ -305,6 +309,13 @@ class Explorer:
             self.blacklist.append(match.target_cell.copy())
             others = [f for f in cands if f is not match]
             return max(others, key=lambda f: f.utility) if others else match
-        if best is not match and best.utility < match.utility + self.cfg.switch_margin:
+        if best is match or best.utility < match.utility + self.cfg.switch_margin:
+            self._challenges = 0
             return match
+        # The value map near the agent changes with every view, so normalised utilities swing from
+        # frame to frame; a challenger must win by the margin on SWITCH_CALLS calls in a row.
+        self._challenges += 1
+        if self._challenges < SWITCH_CALLS:
+            return match
+        self._challenges = 0
         return best

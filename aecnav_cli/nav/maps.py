@@ -146,7 +146,7 @@ class TopDownMaps:
 
         depth_m: (H, W) float32 planar depth, metres, 0 = invalid; camera: its intrinsics (depth
         range included); pose_world_from_cam: (4, 4), OpenCV camera to world z-up; scene_score:
-        sigma_scene of the frame, fused into the value map over the visible cone.
+        sigma_scene of the frame, fused into the value map over the visible cone (NaN: skipped).
         """
         cfg = self.cfg
         n = cfg.size_cells
@@ -202,7 +202,8 @@ class TopDownMaps:
         start = np.array([cam_rc[0] - r0, cam_rc[1] - c0])
         K.cast_cone(obst, start, ray_rel + heading, ray_range, heading, half_fov, VALUE_MIN_CONFIDENCE_IN_CONE, visible, conf)
         expl |= visible
-        fuse_value(self.value[r0:r1, c0:c1], self.confidence[r0:r1, c0:c1], conf, scene_score, cfg.value_min_confidence)
+        if math.isfinite(scene_score):  # NaN: no score this frame (the encoder did not run)
+            fuse_value(self.value[r0:r1, c0:c1], self.confidence[r0:r1, c0:c1], conf, scene_score, cfg.value_min_confidence)
 
         self._update_navigable(win)
         b = self.bounds

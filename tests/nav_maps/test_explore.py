@@ -8,6 +8,7 @@ from scipy.sparse import lil_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from aecnav_cli.nav import _grid_kernels as K
+from aecnav_cli.nav import explore as X
 from aecnav_cli.nav.explore import Explorer, minmax
 from aecnav_cli.nav.params import ExploreConfig, MapConfig
 
@@ -134,8 +135,9 @@ def test_current_frontier_is_kept_unless_another_beats_it_by_the_margin():
         ex = explorer(switch_margin=margin, lambda_info=0.0, lambda_dist=0.0)  # S alone decides
         assert by_side([ex.best_frontier(maps, xy, 0.0)], col=100).keys() == {"west"}
         maps.value[95:106, 141:151] = 0.6  # now the east end is better by a normalised 1.0
-        chosen = ex.best_frontier(maps, xy, 0.0)
-        assert by_side([chosen], col=100).keys() == {expect}
+        picks = [by_side([ex.best_frontier(maps, xy, 0.0)], col=100).popitem()[0] for _ in range(X.SWITCH_CALLS)]
+        # the challenger has to win SWITCH_CALLS calls in a row (the value map flickers from view to view)
+        assert picks == ["west"] * (X.SWITCH_CALLS - 1) + [expect]
         maps.value[95:106, 141:151] = 0.4
 
 

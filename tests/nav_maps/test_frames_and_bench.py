@@ -88,3 +88,32 @@ def test_benchmark_synthesises_its_own_walk(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["frames"] == 6 and out["image"] == [480, 640] and out["clock"] == "cpu"
     assert load_frames(saved)["depth"].shape == (6, 480, 640)
+
+
+def test_runner_style_frames_files_load(tmp_path):
+    # the episode runner's --record-frames names the range depth_min_m / depth_max_m, adds strings,
+    # and writes NaN scores for frames the encoder skipped
+    f = small_walk(2)
+    c = f["camera"]
+    path = tmp_path / "episode.npz"
+    np.savez_compressed(
+        path, depth=f["depth"], pose=f["pose"], rgb=np.zeros((2, c.height, c.width, 3), np.uint8),
+        scene_score=np.array([0.2, np.nan], np.float32), fx=c.fx, fy=c.fy, cx=c.cx, cy=c.cy,
+        width=c.width, height=c.height, depth_min_m=0.3, depth_max_m=4.0, episode_id="e0", object_category="chair",
+    )
+    g = load_frames(path)
+    assert (g["camera"].depth_min_m, g["camera"].depth_max_m) == (pytest.approx(0.3), pytest.approx(4.0))
+    assert g["rgb"].shape == (2, c.height, c.width, 3) and np.isnan(g["scene_score"][1])
+
+
+def test_a_frame_without_scene_score_leaves_the_value_map_alone():
+    from aecnav_cli.nav.maps import TopDownMaps
+    from aecnav_cli.nav.params import MapConfig
+
+    f = small_walk(2)
+    maps = TopDownMaps(MapConfig(size_cells=300))
+    maps.integrate(f["depth"][0], f["camera"], f["pose"][0], 0.4)
+    before = maps.value.copy(), maps.confidence.copy()
+    maps.integrate(f["depth"][1], f["camera"], f["pose"][1], float("nan"))
+    assert np.array_equal(maps.value, before[0]) and np.array_equal(maps.confidence, before[1])
+    assert np.isfinite(maps.value).all()
