@@ -120,3 +120,29 @@ def test_missing_radio_weights_fail_in_one_line_naming_them(monkeypatch, tmp_pat
     msg = str(err.value)
     assert "\n" not in msg
     assert "c-radio_v4-so400m" in msg and "huggingface.co/nvidia/C-RADIOv4-SO400M" in msg and "HF_HUB_OFFLINE" in msg
+
+
+def test_torch_hub_is_called_as_the_radio_readme_does(monkeypatch, tmp_path):
+    from aecnav_plugins.encoders.radio.encoder import RadioEncoder
+
+    calls = []
+    monkeypatch.setattr(torch.hub, "load", lambda *a, **kw: calls.append((a, kw)) or RadioStandIn())
+    RadioEncoder(RadioSettings(device="cpu", resolution=RES))
+    (repo, entry), kw = calls[0]
+    assert (repo, entry) == ("NVlabs/RADIO", "radio_model")
+    assert kw["version"] == "c-radio_v4-so400m" and kw["adaptor_names"] == ["siglip2-g", "sam3"]
+    assert kw["source"] == "github" and kw["trust_repo"] is True and kw["skip_validation"] is True
+
+    RadioEncoder(RadioSettings(device="cpu", resolution=RES, hub_repo=str(tmp_path)))
+    assert calls[1][0][0] == str(tmp_path) and calls[1][1]["source"] == "local" and "trust_repo" not in calls[1][1]
+
+
+def test_a_package_missing_for_the_radio_code_names_the_extra(monkeypatch):
+    from aecnav_plugins.encoders.radio.encoder import RadioEncoder
+
+    def load(*a, **kw):
+        raise ModuleNotFoundError("No module named 'timm'", name="timm")
+
+    monkeypatch.setattr(torch.hub, "load", load)
+    with pytest.raises(BackendUnavailable, match=r"'timm'.*aecnav\[radio\]"):
+        RadioEncoder(RadioSettings(device="cpu", resolution=RES))

@@ -57,7 +57,9 @@ def load_radio(s: RadioSettings) -> Any:
     try:
         model = torch.hub.load(
             s.hub_repo, "radio_model", source="local" if local else "github", version=s.version,
-            progress=True, adaptor_names=adaptors, **({} if local else {"skip_validation": True}),
+            progress=True, adaptor_names=adaptors,
+            # the repo is the one the config names; 'check' (torch's default) would prompt on stdin
+            **({} if local else {"skip_validation": True, "trust_repo": True}),
         )
     except ImportError as exc:  # hubconf imports timm and einops (and transformers for siglip2-g)
         raise BackendUnavailable(
