@@ -25,8 +25,10 @@ def image_tensor(
     device: torch.device,
     mean: Sequence[float] | None = None,
     std: Sequence[float] | None = None,
+    mode: str = "bilinear",
 ) -> torch.Tensor:
-    """(H, W, 3) uint8 RGB -> (1, 3, h, w) float32 on ``device``, bilinear resize to ``size_hw``.
+    """(H, W, 3) uint8 RGB -> (1, 3, h, w) float32 on ``device``, resized to ``size_hw`` (``mode``:
+    bilinear, or bicubic as LAVIS/BLIP-2 preprocess), antialiased.
 
     Values in [0, 1], then ``(x - mean) / std`` per channel when ``mean``/``std`` are given.
     The resize ignores the aspect ratio, as the SigLIP, BLIP-2 and SAM3 processors do.
@@ -35,7 +37,7 @@ def image_tensor(
         raise ValueError(f"expected an (H, W, 3) uint8 RGB image, got {rgb.shape} {rgb.dtype}")
     x = torch.from_numpy(np.ascontiguousarray(rgb)).to(device).permute(2, 0, 1)[None].float() / 255.0
     if tuple(x.shape[-2:]) != tuple(size_hw):
-        x = F.interpolate(x, size=tuple(size_hw), mode="bilinear", align_corners=False, antialias=True)
+        x = F.interpolate(x, size=tuple(size_hw), mode=mode, align_corners=False, antialias=True)
         x = x.clamp_(0.0, 1.0)
     if mean is not None and std is not None:
         m = torch.tensor(mean, dtype=x.dtype, device=device).view(1, 3, 1, 1)

@@ -29,7 +29,7 @@ def test_score_equals_the_models_own_itc_cosine(encoder):
     f = encoder.encode(obs)
     assert f.patch_scores is None and f.patch_score is None  # the gate stays open
     tok = encoder.tokenizer(["seems like there is a chair ahead"], padding="max_length", max_length=32, return_tensors="pt")
-    px = image_tensor(obs.rgb, (30, 30), torch.device("cpu"), OPENAI_CLIP_MEAN, OPENAI_CLIP_STD)
+    px = image_tensor(obs.rgb, (30, 30), torch.device("cpu"), OPENAI_CLIP_MEAN, OPENAI_CLIP_STD, mode="bicubic")
     with torch.inference_mode():
         ref = encoder.model(pixel_values=px, input_ids=tok["input_ids"], attention_mask=tok["attention_mask"],
                             use_image_text_matching_head=False).logits_per_image

@@ -90,7 +90,7 @@ class Blip2Encoder(Encoder):
         if self.text_embedding is None:
             raise RuntimeError("Blip2Encoder.encode() before reset(goal, confusers, seed)")
         m = self.model
-        px = image_tensor(obs.rgb, (self.image_size, self.image_size), self.device, OPENAI_CLIP_MEAN, OPENAI_CLIP_STD)
+        px = image_tensor(obs.rgb, (self.image_size, self.image_size), self.device, OPENAI_CLIP_MEAN, OPENAI_CLIP_STD, mode="bicubic")
         with self._autocast():
             img = m.vision_model(pixel_values=px, return_dict=True).last_hidden_state
             queries = m.query_tokens.expand(img.shape[0], -1, -1)
