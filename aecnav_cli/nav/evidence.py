@@ -55,6 +55,7 @@ def backproject_mask(
     pose_world_from_cam: np.ndarray,
     stride: int = 4,
     erode_px: int = 0,
+    max_points: int | None = None,
 ) -> np.ndarray:
     """World points of a mask's pixels with valid depth.
 
@@ -62,6 +63,7 @@ def backproject_mask(
     Every ``stride``-th pixel in each direction is used, and only pixels whose neighbours ``erode_px``
     away (up, down, left, right) are in the mask too: a 1-pixel error of the mask's edge lands on the
     background, metres away in depth. A mask too thin for that is used at full resolution, then whole.
+    A large mask is thinned further to about ``max_points`` pixels (a close-up fills half the image).
     Returns (N, 3) float64, world metres.
     """
     h, w = mask.shape
@@ -69,6 +71,9 @@ def backproject_mask(
     def sample(s: int, k: int) -> tuple[np.ndarray, np.ndarray]:
         d = depth_m[::s, ::s]
         rows, cols = np.nonzero(mask[::s, ::s] & (d >= camera.depth_min_m) & (d <= camera.depth_max_m))
+        if max_points and len(rows) > max_points:
+            step = -(-len(rows) // max_points)
+            rows, cols = rows[::step], cols[::step]
         v, u = rows * s, cols * s
         if k > 0 and len(v):
             inner = (
@@ -287,7 +292,10 @@ class Evidence:
     def instance_points(self, det: Detection, obs: Observation) -> np.ndarray:
         """The cleaned world points (N, 3) of one detection's mask."""
         cfg = self.cfg
-        pts = backproject_mask(det.mask, obs.depth_m, obs.camera, obs.pose_world_from_cam, cfg.mask_stride, cfg.mask_erode_px)
+        pts = backproject_mask(
+            det.mask, obs.depth_m, obs.camera, obs.pose_world_from_cam,
+            cfg.mask_stride, cfg.mask_erode_px, cfg.max_points_per_cluster,
+        )  # never more points per instance than a cluster keeps
         return voxel_downsample(remove_outliers(pts, cfg.outlier_std), cfg.voxel_size)
 
     def _new_cluster(self, pts: np.ndarray) -> Cluster:

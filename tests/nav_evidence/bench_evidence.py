@@ -50,6 +50,17 @@ def main(repeats: int = 200) -> dict:
         times.append((time.perf_counter() - t0) * 1e3)
     out["update_ms_miss_3clusters"] = round(float(np.median(times)), 3)
     print(f"0 detections, 3 positive clusters in view: median {out['update_ms_miss_3clusters']:.3f} ms/update")
+    # a close-up: one sofa-sized box 1.2 m away fills about half the image
+    close = [frame([((1.2, -1.0, 0.0), (2.2, 1.0, 0.8))], pose(0.02 * i, 0.01 * i, 0.01 * i)) for i in range(6)]
+    ev, times = Evidence(EvidenceConfig()), []
+    for i in range(repeats):
+        obs, ids = close[i % len(close)]
+        d = det(ids, 1, 0.7, 0.45)
+        t0 = time.perf_counter()
+        ev.update([d], obs, True)
+        times.append((time.perf_counter() - t0) * 1e3)
+    out["update_ms_closeup_1det"] = round(float(np.median(times)), 3)
+    print(f"1 close-up detection ({int(d.mask.sum())} px): median {out['update_ms_closeup_1det']:.3f} ms/update")
     return out
 
 

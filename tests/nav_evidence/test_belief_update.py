@@ -170,10 +170,12 @@ def test_without_miss_term_unmatched_clusters_keep_their_belief(chair_view):
 
 
 def test_cluster_points_are_capped():
-    ev = Evidence(EvidenceConfig(max_points_per_cluster=50))
-    obs, ids = frame([CHAIR], pose(0.0, 0.0))
-    ev.update([det(ids, 1, 0.70, 0.45)], obs, True)
-    assert len(ev.clusters[0].points_w) == 50
+    ev = Evidence(EvidenceConfig(max_points_per_cluster=50, mask_stride=1))
+    for x, y, yaw in ((0.0, 0.0, 0.0), (0.5, 1.6, -0.6), (0.5, -1.6, 0.6)):
+        obs, ids = frame([CHAIR], pose(x, y, yaw))
+        ev.update([det(ids, 1, 0.70, 0.45)], obs, True)
+        assert len(ev.instance_points(det(ids, 1, 0.70, 0.45), obs)) <= 50
+    assert len(ev.clusters) == 1 and len(ev.clusters[0].points_w) == 50
 
 
 def test_a_chair_next_to_a_sofa_stays_a_cluster_of_its_own():
