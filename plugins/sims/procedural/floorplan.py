@@ -44,7 +44,7 @@ def _room_types(n: int, rng: np.random.Generator) -> list[str]:
         types.append("hallway")
     extra = ["bedroom", "bathroom", "office", "dining_room"]
     while len(types) < n:
-        types.append(extra[rng.choice(4, p=[0.35, 0.2, 0.25, 0.2])])
+        types.append(extra[rng.choice(4, p=[0.3, 0.2, 0.25, 0.25])])
     return types
 
 

@@ -67,6 +67,19 @@ def _dining_group(pl: Placer, room: int, bench_p: float) -> None:
             pl.relative(t, "chair", 0.0, end * (w / 2 + 0.32), turn=-end * math.pi / 2)
 
 
+def _desk(pl: Placer, room: int, printer_p: float) -> None:
+    """A desk against a wall, its chair, usually a monitor (tv/monitor confusion), sometimes a printer."""
+    rng = pl.rng
+    desk = pl.against_wall("desk", room)
+    if desk is None:
+        return
+    pl.relative(desk, "chair", 0.68, 0.0, turn=math.pi, ignore_reserved=True)
+    if _maybe(rng, 0.85):
+        pl.on(desk, "computer_monitor")
+    if _maybe(rng, printer_p):
+        pl.on(desk, "printer")
+
+
 def _living_room(pl: Placer, r: int) -> None:
     rng = pl.rng
     sofa = pl.against_wall("sofa", r)
@@ -86,7 +99,9 @@ def _living_room(pl: Placer, r: int) -> None:
     elif _maybe(rng, 0.6):
         pl.hang("tv_monitor", r, rng.uniform(0.95, 1.15))
     _wall_items(pl, r, [("armchair", 0.4), ("plant", 0.7), ("plant", 0.3), ("lamp", 0.4), ("fireplace", 0.3),
-                        ("bookshelf", 0.3), ("bench", 0.2), ("chair", 0.3), ("gym_equipment", 0.08), ("trash_can", 0.1)])
+                        ("bookshelf", 0.3), ("bench", 0.2), ("chair", 0.5), ("gym_equipment", 0.08), ("trash_can", 0.1)])
+    if _maybe(rng, 0.25):  # a home-office corner
+        _desk(pl, r, printer_p=0.4)
     if _maybe(rng, 0.3):
         c = _room_center(pl, r)
         pl.try_at("seating", r, c[0] + rng.normal(0, 0.6), c[1] + rng.normal(0, 0.6), 0.0)
@@ -113,7 +128,7 @@ def _kitchen(pl: Placer, r: int) -> None:
             length = local_extent(parts)[1]
             for k in range(_n(rng, 2, 3)):
                 pl.relative(isl, "stool", 0.62, (k - 1) * min(0.55, length / 3))
-    elif _maybe(rng, 0.4):
+    elif _maybe(rng, 0.7):
         _dining_group(pl, r, bench_p=0.3)
     _pictures(pl, r, 0, 1)
 
@@ -137,12 +152,8 @@ def _bedroom(pl: Placer, r: int) -> None:
             pl.relative(bed, "bench", 1.3, 0.0, ignore_reserved=True)
     _wall_items(pl, r, [("chest_of_drawers", 0.6), ("cabinet", 0.5), ("plant", 0.35), ("clothes", 0.25), ("lamp", 0.2),
                         ("trash_can", 0.15), ("armchair", 0.2), ("gym_equipment", 0.08), ("seating", 0.2)])
-    if _maybe(rng, 0.3):
-        desk = pl.against_wall("desk", r)
-        if desk is not None:
-            pl.relative(desk, "chair", 0.68, 0.0, turn=math.pi, ignore_reserved=True)
-            if _maybe(rng, 0.5):
-                pl.on(desk, "computer_monitor")
+    if _maybe(rng, 0.4):
+        _desk(pl, r, printer_p=0.3)
     if _maybe(rng, 0.25):
         stand = pl.against_wall("cabinet", r, parts=cabinet(rng, tall=False, width=rng.uniform(1.3, 1.8)))
         if stand is not None:
@@ -164,17 +175,11 @@ def _bathroom(pl: Placer, r: int) -> None:
 
 def _office(pl: Placer, r: int) -> None:
     rng = pl.rng
-    desk = pl.against_wall("desk", r)
-    if desk is not None:
-        pl.relative(desk, "chair", 0.68, 0.0, turn=math.pi, ignore_reserved=True)
-        if _maybe(rng, 0.9):
-            pl.on(desk, "computer_monitor")
-        if _maybe(rng, 0.35):
-            pl.on(desk, "printer")
-    if _maybe(rng, 0.35):
+    _desk(pl, r, printer_p=0.4)
+    if _maybe(rng, 0.5):
         stand = pl.against_wall("cabinet", r, parts=cabinet(rng, tall=False, width=rng.uniform(1.3, 1.8)))
         if stand is not None:
-            pl.on(stand, "printer" if _maybe(rng, 0.8) else "microwave")
+            pl.on(stand, "printer" if _maybe(rng, 0.85) else "microwave")
     _wall_items(pl, r, [("bookshelf", 0.6), ("cabinet", 0.4), ("trash_can", 0.7), ("water_dispenser", 0.35), ("plant", 0.5),
                         ("armchair", 0.2), ("stool", 0.15), ("chair", 0.3), ("gym_equipment", 0.1), ("bench", 0.1), ("lamp", 0.2)])
     _pictures(pl, r, 1, 2)

@@ -220,8 +220,8 @@ def refrigerator(rng):
 
 def printer(rng):
     body = _c(rng, WHITE + [(60, 60, 65)], 0.04)
-    return [box(0, 0, 0, 0.42, 0.46, 0.22, body, TEX_PLAIN), box(0.18, 0, 0.08, 0.14, 0.3, 0.02, jitter(rng, (245, 245, 245), 0.01)),
-            box(0.212, 0, 0.14, 0.004, 0.34, 0.03, _c(rng, DARK)), box(-0.05, 0.15, 0.22, 0.12, 0.1, 0.01, (0.2, 0.5, 0.3), TEX_SCREEN)]
+    return [box(-0.02, 0, 0, 0.34, 0.42, 0.2, body, TEX_PLAIN), box(0.13, 0, 0.07, 0.1, 0.28, 0.02, jitter(rng, (245, 245, 245), 0.01)),
+            box(0.152, 0, 0.13, 0.004, 0.32, 0.03, _c(rng, DARK)), box(-0.06, 0.13, 0.2, 0.12, 0.1, 0.01, (0.2, 0.5, 0.3), TEX_SCREEN)]
 
 
 def coffee_machine(rng):

@@ -81,14 +81,15 @@ class Placer:
         pts = np.concatenate([p.footprint_xy() for p in place(parts_local, x, y, 0.0, yaw)])
         return pts.min(0), pts.max(0)
 
-    def try_at(self, category, room, x, y, yaw, parts=None, access_m: float = 0.0, ignore_reserved: bool = False) -> Instance | None:
+    def try_at(self, category, room, x, y, yaw, parts=None, access_m: float = 0.0, ignore_reserved: bool = False,
+               margin: float = 0.04) -> Instance | None:
         """Put ``category`` on the floor at (x, y, yaw) if its footprint is free.
 
         ``access_m`` > 0 also needs a free strip that deep in front of it, and reserves that strip, so
         later furniture leaves the object reachable (its view points exist)."""
         parts = parts if parts is not None else BUILDERS[category](self.rng)
         lo, hi = self._footprint(parts, x, y, yaw)
-        if not self.free(room, lo, hi, ignore_reserved=ignore_reserved):
+        if not self.free(room, lo, hi, margin=margin, ignore_reserved=ignore_reserved):
             return None
         if access_m > 0:
             f = np.array([math.cos(yaw), math.sin(yaw)]).round()
@@ -155,7 +156,8 @@ class Placer:
         c, s = math.cos(anchor.yaw), math.sin(anchor.yaw)
         x = anchor.position[0] + c * forward - s * left
         y = anchor.position[1] + s * forward + c * left
-        return self.try_at(category, anchor.room_id, x, y, anchor.yaw + turn, parts, access_m, ignore_reserved)
+        # groupings set their own gaps, so only a token margin here (cells are 5 cm)
+        return self.try_at(category, anchor.room_id, x, y, anchor.yaw + turn, parts, access_m, ignore_reserved, margin=0.0)
 
     def beside(self, anchor: Instance, category, gap: float = 0.05) -> Instance | None:
         """Next to ``anchor`` along the same wall (left or right side, at random)."""
@@ -170,7 +172,7 @@ class Placer:
                 return inst
         return None
 
-    def on(self, support: Instance, category, parts=None, z_top: float | None = None, tries: int = 12) -> Instance | None:
+    def on(self, support: Instance, category, parts=None, z_top: float | None = None, tries: int = 20) -> Instance | None:
         """On top of ``support`` (its highest part unless ``z_top``), off the other objects on it."""
         parts = parts if parts is not None else BUILDERS[category](self.rng)
         lo_s, hi_s = support.bounds()
