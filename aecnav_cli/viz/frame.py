@@ -48,16 +48,19 @@ def _clusters_by_id(rec: dict[str, Any]) -> dict[int, dict[str, Any]]:
 
 
 def _heat(rgb: np.ndarray, patch_scores: np.ndarray | None, tau_gate: float) -> np.ndarray:
-    """The RGB with the upsampled patch-score grid blended in; patches below tau_gate fade out."""
+    """The RGB with the upsampled patch-score grid blended in; patches below tau_gate / 2 are not drawn."""
     if patch_scores is None or patch_scores.size == 0:
         return rgb.copy()
     h, w = rgb.shape[:2]
     ps = cv2.resize(np.asarray(patch_scores, np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
     hi = max(2.0 * tau_gate, float(np.max(patch_scores)), 1e-6)
     level = np.clip(ps / hi, 0.0, 1.0)
-    heat = cv2.applyColorMap((level * 255).astype(np.uint8), P.PATCH_CMAP)[..., ::-1].astype(np.float32)
-    alpha = (0.5 * np.clip(ps / max(tau_gate, 1e-6), 0.0, 1.0))[..., None]
-    return (rgb.astype(np.float32) * (1.0 - alpha) + heat * alpha).astype(np.uint8)
+    heat = np.ascontiguousarray(cv2.applyColorMap((level * 255).astype(np.uint8), P.PATCH_CMAP)[..., ::-1])
+    # Transparent below tau_gate / 2, half-opaque from 1.5 tau_gate: the background noise of the patch
+    # scores stays out of the way, evidence near and over the gate threshold shows.
+    tau = max(tau_gate, 1e-6)
+    alpha = 0.55 * np.clip((ps - 0.5 * tau) / tau, 0.0, 1.0)
+    return cv2.blendLinear(heat, np.ascontiguousarray(rgb), alpha, (1.0 - alpha).astype(np.float32))
 
 
 def render_left(rec: dict[str, Any], header: dict[str, Any]) -> np.ndarray:

@@ -12,6 +12,7 @@ Backends and the agent are built exactly as the episode runner builds them
 from __future__ import annotations
 
 import argparse
+import random
 import sys
 import time
 from pathlib import Path
@@ -30,7 +31,7 @@ def record_one(cfg: Any, out_dir: Path, *, episode: int | str = 0, max_steps: in
     """
     import numpy as np
 
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.bench.runner import EpisodeRunner, episode_seed
     from aecnav_cli.viz.recorder import EpisodeRecorder
 
     with EpisodeRunner(cfg, registry=registry) as runner:
@@ -47,10 +48,13 @@ def record_one(cfg: Any, out_dir: Path, *, episode: int | str = 0, max_steps: in
             spec = matches[0]
         world, agent = runner.world, runner.agent
         budget = int(max_steps if max_steps is not None else cfg.nav.control.max_steps)
+        seed = episode_seed(cfg.run.seed, spec.episode_id)  # the seed a benchmark run gives this episode
+        random.seed(seed)
+        np.random.seed(seed % (2**32))
         t = time.perf_counter()
-        obs = world.reset(spec, 0)
+        obs = world.reset(spec, seed)
         sensing_ms = (time.perf_counter() - t) * 1e3
-        agent.reset(spec.object_category, 0)
+        agent.reset(spec.object_category, seed)
         goals = world.goal_positions() if hasattr(world, "goal_positions") else None
         rec = EpisodeRecorder(Path(out_dir), spec.episode_id, video=video, fps=fps)
         record_ms: list[float] = []

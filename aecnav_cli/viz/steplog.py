@@ -152,6 +152,8 @@ def _finite(v: Any) -> Any:
     if isinstance(v, dict):
         return {str(k): _finite(x) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
+        if v and type(v[0]) is list and v[0] and type(v[0][0]) is int:
+            return v  # an int matrix from ndarray.tolist() (cells, paths): homogeneous, nothing to clean
         return [_finite(x) for x in v]
     if isinstance(v, (bool, np.bool_)):
         return bool(v)
