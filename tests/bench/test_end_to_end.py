@@ -35,8 +35,9 @@ def test_default_config_runs_resumes_and_reports(tmp_path):
     again = run_benchmark(None, out, resume=True)
     drop = ("wall_s", "stage_ms")
     rerun = {json.loads(x)["episode_id"]: json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()}
-    assert {k: {f: v for f, v in r.items() if f not in drop} for k, r in rerun.items()} == \
-           {r["episode_id"]: {f: v for f, v in r.items() if f not in drop} for r in recs}
+    first = {r["episode_id"]: r for r in recs}
+    diffs = {k: [f for f in r if f not in drop and r[f] != first[k].get(f)] for k, r in rerun.items()}
+    assert not any(diffs.values()), f"resumed episodes differ from the first run in: {diffs}"
     assert again["sr"] == summary["sr"]
     from aecnav_cli.bench.report import write_report
 
