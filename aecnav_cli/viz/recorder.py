@@ -67,8 +67,8 @@ def _floats(a: Any, nd: int = 4) -> list:
 class _PerceptionTap:
     """Passive wrapper of an encoder or detector that keeps its last output (recording fallback)."""
 
-    def __init__(self, inner: Any, counter: list[int], kind: str):
-        self._inner, self._counter, self._kind = inner, counter, kind
+    def __init__(self, inner: Any, counter: list[int]):
+        self._inner, self._counter = inner, counter
         self.last: Any = None
         self.stamp = -1
 
@@ -325,9 +325,10 @@ class EpisodeRecorder:
         self.header = S.read_header(self.log_dir)
         if self.video and have_ffmpeg():
             self._mp4 = Mp4Writer(self.out_dir / f"{safe_name(self.episode_id)}.mp4", self.fps)
-        if not (hasattr(agent, "last_detections") and hasattr(agent, "last_features")):
+        keeps = hasattr(agent, "last_detections") and hasattr(agent, "last_features")
+        if not keeps and hasattr(agent, "encoder") and hasattr(agent, "detector"):
             counter = [0]
-            enc, det = _PerceptionTap(agent.encoder, counter, "encoder"), _PerceptionTap(agent.detector, counter, "detector")
+            enc, det = _PerceptionTap(agent.encoder, counter), _PerceptionTap(agent.detector, counter)
             self._taps = (agent, agent.encoder, agent.detector)
             agent.encoder, agent.detector = enc, det
 

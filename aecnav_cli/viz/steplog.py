@@ -28,6 +28,8 @@ from typing import Any, Iterator
 import cv2
 import numpy as np
 
+from aecnav_cli.errors import AecnavError
+
 FORMAT = "aecnav-steplog"
 VERSION = 1
 HEADER_NAME = "header.json"
@@ -61,8 +63,8 @@ def _read_umask() -> int:
 _UMASK = _read_umask()
 
 
-class StepLogError(ValueError):
-    """A step log that is missing, empty or not a step log."""
+class StepLogError(AecnavError, ValueError):
+    """A step log that is missing, empty or not a step log (a one-line user error)."""
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from types import SimpleNamespace
 
 import cv2
 import numpy as np
@@ -216,3 +215,13 @@ def test_tap_fallback_sees_this_steps_detections_and_is_removed_at_close(tmp_pat
     assert agent.encoder is enc and agent.detector is det
     # step 0 happens before the tap exists; then the gate opens on odd encoder calls only
     assert seen == [0, 0, 1, 0]
+
+
+def test_a_run_that_does_not_record_imports_no_recording_code():
+    import subprocess
+    import sys
+
+    code = ("import sys, aecnav_cli.bench.runner, aecnav_cli.bench.executors; "
+            "bad = [m for m in sys.modules if m.startswith('aecnav_cli.viz.') or m.startswith('imageio')]; "
+            "assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code], check=True)
