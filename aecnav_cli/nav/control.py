@@ -88,9 +88,11 @@ class Controller:
             self.path_cells, self.blocked = None, True
             return self._remember(agent_xy, agent_yaw_rad, Action.TURN_LEFT)
         if self._stuck():
+            # re-plan around the cells ahead (blocked in the overlay), after turning away
             self.stuck_count += 1
             self._history.clear()
             self._recovery = list(RECOVERY)
+            self._paint(maps.world_to_cell(agent_xy + self._ahead_m() * np.array([math.cos(agent_yaw_rad), math.sin(agent_yaw_rad)])))
         plan = self._plan(np.asarray(goal_xy, dtype=np.float64), maps, agent_xy)
         if self._recovery:
             return self._remember(agent_xy, agent_yaw_rad, self._recovery.pop(0))
@@ -158,9 +160,13 @@ class Controller:
         prev_xy, prev_yaw, _ = self._last
         if np.hypot(*(xy - prev_xy)) >= BUMP_M:
             return
-        r = self.map_cfg.agent_radius + self.map_cfg.cell_size
-        ahead = prev_xy + r * np.array([math.cos(prev_yaw), math.sin(prev_yaw)])
+        ahead = prev_xy + self._ahead_m() * np.array([math.cos(prev_yaw), math.sin(prev_yaw)])
         self._paint(maps.world_to_cell(ahead))
+
+    def _ahead_m(self) -> float:
+        """Where the unseen obstacle ahead is assumed: just beyond the agent's radius (its own cell
+        stays outside the painted disk)."""
+        return self.map_cfg.agent_radius + self.map_cfg.cell_size
 
     def _paint(self, rc: np.ndarray) -> None:
         """Mark an agent-radius disk around cell ``rc`` (global) in the overlay."""

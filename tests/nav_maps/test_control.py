@@ -104,5 +104,7 @@ def test_no_progress_over_the_window_triggers_the_recovery_sequence():
     for k in range(10):  # jitter by 1 cm a step: past the bump test, no real progress
         actions.append(c.toward(goal, maps, xy + 0.03 * (k % 2) * np.array([1.0, 0.0]), yaw))
     assert c.stuck_count >= 1
+    ahead = maps.world_to_cell(xy + np.array([0.23, 0.0]))
+    assert c.overlay[ahead[0], ahead[1]] and not c.overlay[tuple(maps.world_to_cell(xy))]
     first = actions.index(Action.TURN_RIGHT)
     assert actions[first : first + 3] == [Action.TURN_RIGHT] * 3
