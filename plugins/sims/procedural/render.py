@@ -140,6 +140,11 @@ class Renderer:
             self._camera = camera
         return self._dirs_cam
 
+    def release_buffers(self) -> None:
+        """Free the per-resolution ray buffers (about 11 MB at 640 x 480); the next render rebuilds them."""
+        self._camera = None
+        self._dirs_cam = self._rays = None
+
     def cast(self, rays: np.ndarray) -> dict[str, np.ndarray]:
         """Cast (N, 6) float32 rays (origin, direction); returns t_hit, primitive_ids, primitive_normals as numpy."""
         out = self.scene.cast_rays(o3d.core.Tensor.from_numpy(np.ascontiguousarray(rays, np.float32)), nthreads=self.nthreads)

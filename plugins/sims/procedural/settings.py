@@ -62,7 +62,10 @@ class ProceduralSettings(BaseModel):
     )
     nav_cell_m: float = Field(0.05, gt=0.0, le=0.2, description="cell size of the navigation grid (collisions, geodesics), metres")
     action_duration_s: float = Field(0.25, gt=0.0, description="simulated time a discrete action takes, seconds (for Observation.stamp_s)")
-    render_threads: int = Field(0, ge=0, description="ray-casting threads; 0 lets open3d use every core")
+    render_threads: int = Field(
+        1, ge=0, description="ray-casting threads; 0 lets open3d use every core. 1 because the runner parallelises over episodes "
+        "(one world per worker process) and extra threads then only oversubscribe the cores"
+    )
     adaptive_rays: bool = Field(
         True, description="cast every other pixel and refine only where neighbours hit different triangles (about 3.5x fewer rays; "
         "exact except for features under 2 px); False casts every pixel"

@@ -8,6 +8,18 @@ in the house frame.
 
 Actuation is noise-free (Habitat's default), so ``reset``'s seed changes nothing here; the oracle
 perception backends take their own seed.
+
+``Observation.truth`` (for metrics and the oracle backends only): ``instance_ids`` (H, W) int32
+(0 = walls, floor, ceiling), ``categories`` (every instance of the house), and ``extra``:
+``room_ids`` (H, W) int16 room of each hit point (-1 none), ``room_types`` {room id: type},
+``room_id`` (the agent's room), ``goal_instance_ids`` (instances of the goal category that have view
+points), ``episode_from_house`` (4, 4).
+
+``metrics()``: success, spl, soft_spl, distance_to_goal (geodesic m to the nearest view point),
+path_length (m), steps, collisions, geodesic_start_to_goal (m), stopped, stopped_near_category /
+stopped_near_instance (nearest instance within 1 m of the stop position), goal_pixels_max (most goal
+pixels seen in one frame, a 4x4-strided count scaled back). ``goal_positions()`` and
+``view_points()`` give the current goals in the episode frame, for drawing.
 """
 
 from __future__ import annotations
@@ -112,6 +124,9 @@ class ProceduralWorld(World):
     def reset(self, episode: EpisodeSpec, seed: int) -> Observation:
         scene = self.scene(episode.scene_id)
         self.episode_set()
+        for sid, other in self._scenes.items():
+            if sid != episode.scene_id:
+                other.renderer.release_buffers()
         x, y = float(episode.start_position[0]), float(episode.start_position[1])
         if not scene.nav.is_navigable(np.array([x, y])):
             raise ValueError(f"episode {episode.episode_id}: start ({x:.2f}, {y:.2f}) is not navigable in {episode.scene_id}")
