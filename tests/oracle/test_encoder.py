@@ -58,3 +58,13 @@ def test_same_seed_same_scores():
         return [enc.encode(obs).patch_scores.tobytes() for _ in range(5)]
 
     assert run(4) == run(4) and run(4) != run(5)
+
+
+def test_every_oracle_knob_is_a_described_setting():
+    from aecnav_plugins.detectors.oracle.settings import OracleDetectorSettings
+    from aecnav_plugins.encoders.oracle.settings import OracleEncoderSettings
+
+    for model in (OracleEncoderSettings, OracleDetectorSettings):
+        assert model.model_config["extra"] == "forbid" and model.model_config["frozen"]
+        for name, field in model.model_fields.items():
+            assert field.description and len(field.description) > 20, name

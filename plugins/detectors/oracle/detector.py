@@ -131,7 +131,7 @@ class OracleDetector(Detector):
         """One false positive: an unrelated object in view, or a patch of wall or floor."""
         s = self.settings
         h, w = ids.shape
-        if unrelated and rng.random() < 0.7:
+        if unrelated and rng.random() < s.fp_object_share:
             mask = ids == unrelated[int(rng.integers(len(unrelated)))]
         else:
             bw, bh = int(rng.integers(w // 16, w // 4)), int(rng.integers(h // 16, h // 4))

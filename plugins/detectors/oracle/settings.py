@@ -34,6 +34,8 @@ class OracleDetectorSettings(BaseModel):
     min_score: float = Field(0.2, ge=0.0, le=1.0, description="the detector's own output threshold on max(goal, confuser) score; the method "
                              "applies its tau_det = 0.4 on top")
     fp_rate: float = Field(0.05, ge=0.0, le=1.0, description="chance per frame of one false positive on background or an unrelated object")
+    fp_object_share: float = Field(0.7, ge=0.0, le=1.0, description="share of false positives that fall on an unrelated object in view "
+                                   "(the rest on a patch of wall or floor): segmenters mostly hallucinate on object-like regions")
     fp_goal_score_low: float = Field(0.35, ge=0.0, le=1.0, description="false positives draw a goal score uniformly from [low, high]: most "
                                      "fall near tau_det, few are confident")
     fp_goal_score_high: float = Field(0.6, ge=0.0, le=1.0, description="upper end of the false-positive goal score")

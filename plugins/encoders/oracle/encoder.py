@@ -20,10 +20,6 @@ from aecnav_plugins.detectors.oracle.similarity import normalize, similarity
 from aecnav_plugins.encoders.oracle.prior import near_prior, room_prior
 from aecnav_plugins.encoders.oracle.settings import OracleEncoderSettings
 
-MIN_OBJECT_SHARE = 0.005
-"""Objects covering less of the view do not count for the co-occurrence prior."""
-
-
 class OracleEncoder(Encoder):
     """Encoder backend ``oracle``."""
 
@@ -62,7 +58,7 @@ class OracleEncoder(Encoder):
         counts = np.bincount(ids)
         total = ids.size
         obj_term = 0.0
-        for i in np.flatnonzero(counts[1:] >= MIN_OBJECT_SHARE * total) + 1:
+        for i in np.flatnonzero(counts[1:] >= s.min_object_share * total) + 1:
             cat = truth.categories.get(int(i))
             if cat is not None:
                 obj_term = max(obj_term, near_prior(self.goal, cat))

@@ -39,4 +39,6 @@ class OracleEncoderSettings(BaseModel):
     scene_noise_std: float = Field(0.01, ge=0.0, description="per-frame noise of the scene score")
     prior_room_weight: float = Field(0.7, ge=0.0, le=1.0, description="the prior mixes the room types in view (this weight) with the "
                                      "strongest object co-occurrence in view (the rest)")
+    min_object_share: float = Field(0.005, ge=0.0, le=1.0, description="objects covering less of the view do not count for the "
+                                    "co-occurrence prior (too small to recognise)")
     truth_stride: int = Field(4, ge=1, description="subsampling of the ground-truth images for the view statistics (speed only)")
