@@ -14,7 +14,7 @@ class OracleEncoderSettings(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     patch_rows: int = Field(42, ge=1, description="patch grid rows; 42 = C-RADIOv4 at 672 px with 16 px patches")
-    patch_cols: int = Field(42, ge=1, description="patch grid columns")
+    patch_cols: int = Field(42, ge=1, description="patch grid columns (42, as C-RADIOv4 at 672 px)")
     goal_peak_mean: float = Field(0.16, description="cosine of a patch fully covered by the goal; text-patch cosines of clear targets "
                                   "sit around 0.1-0.2, above the paper's tau_gate = 0.08")
     goal_peak_std: float = Field(0.03, ge=0.0, description="per-frame spread of that peak")
