@@ -41,6 +41,8 @@ def test_settings_reject_unknown_fields_and_inconsistent_values():
         ProceduralSettings(widht=3)
     with pytest.raises(ValidationError, match="min_rooms"):
         ProceduralSettings(min_rooms=8, max_rooms=4)
+    with pytest.raises(ValidationError, match="not categories of the procedural world"):
+        ProceduralSettings(goal_categories=("chair", "guitar"))
     s = ProceduralSettings()
     assert (s.width, s.height, s.hfov_deg, s.camera_height, s.agent_radius) == (640, 480, 79.0, 0.88, 0.18)
     for name, field in ProceduralSettings.model_fields.items():

@@ -79,4 +79,10 @@ class ProceduralSettings(BaseModel):
             raise ValueError(f"depth_min ({self.depth_min}) must be below depth_max ({self.depth_max})")
         if self.start_geodesic_min >= self.start_geodesic_max:
             raise ValueError("start_geodesic_min must be below start_geodesic_max")
+        from aecnav_plugins.sims.procedural.objects import CATEGORIES  # numpy only
+
+        unknown = [c for c in self.goal_categories if c not in CATEGORIES]
+        if unknown or not self.goal_categories:
+            raise ValueError(f"goal_categories {unknown or '[]'} are not categories of the procedural world; "
+                             f"choose from: {', '.join(CATEGORIES)}")
         return self
