@@ -1,6 +1,6 @@
 """Speed of the embedded world: simulator steps per second (render + collision) and the share in ray casting.
 
-    python benchmarks/sim_speed.py [--width 640 --height 480 --threads 1 --steps 200 --scenes 3]
+    python benchmarks/sim_speed.py [--width 640 --height 480 --threads 1 --steps 200 --scenes 3 --full-rays]
 
 Runs a fixed action sequence (forward, forward, left, forward, right, ...) through ``--scenes``
 houses of the default episode set and times each ``world.act``; ``--threads 1`` pins open3d's ray
@@ -27,6 +27,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1, help="ray-casting threads (0 = all cores)")
     ap.add_argument("--steps", type=int, default=200, help="steps per scene")
     ap.add_argument("--scenes", type=int, default=3)
+    ap.add_argument("--full-rays", action="store_true", help="one ray per pixel (adaptive_rays=False) for comparison")
     args = ap.parse_args()
 
     from aecnav_cli.kinds import Action
@@ -42,7 +43,7 @@ def main() -> None:
     gen_world.close()
 
     settings = ProceduralSettings(num_scenes=args.scenes, episodes_per_scene=1, width=args.width, height=args.height,
-                                  render_threads=args.threads)
+                                  render_threads=args.threads, adaptive_rays=not args.full_rays)
     world = ProceduralWorld(settings)
     episodes = world.episodes()
     cast_total = [0.0]  # ms spent in RaycastingScene.cast_rays, accumulated
@@ -79,7 +80,7 @@ def main() -> None:
     step = float(np.median(step_ms))
     cast = float(np.median(cast_ms))
     result = {
-        "benchmark": "sim_speed", "width": args.width, "height": args.height, "threads": args.threads,
+        "benchmark": "sim_speed", "width": args.width, "height": args.height, "threads": args.threads, "adaptive_rays": not args.full_rays,
         "steps": len(step_ms), "step_ms_median": round(step, 2), "steps_per_s": round(1e3 / step, 1),
         "raycast_ms_median": round(cast, 2), "raycast_share": round(cast / step, 3),
         "oracle_encoder_ms_median": round(float(np.median(enc_ms)), 2), "oracle_detector_ms_median": round(float(np.median(det_ms)), 2),
