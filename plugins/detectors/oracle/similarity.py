@@ -40,6 +40,11 @@ _PAIRS = {
     ("desk", "counter"): 0.4, ("cabinet", "chest_of_drawers"): 0.6, ("cabinet", "nightstand"): 0.45, ("cabinet", "bookshelf"): 0.5,
     ("cabinet", "refrigerator"): 0.35, ("cabinet", "counter"): 0.4, ("chest_of_drawers", "nightstand"): 0.7, ("counter", "refrigerator"): 0.2,
     ("cushion", "seating"): 0.35, ("cushion", "towel"): 0.3, ("towel", "clothes"): 0.45, ("picture", "fireplace"): 0.2,
+    # prompts that name no world category (LLM confusers such as configs/confusers.json lists)
+    ("plant", "flower_vase"): 0.45, ("plant", "tree"): 0.6, ("plant", "vase"): 0.4, ("toilet", "bidet"): 0.7,
+    ("picture", "mirror"): 0.5, ("picture", "window"): 0.4, ("picture", "poster"): 0.8, ("towel", "curtain"): 0.4,
+    ("fireplace", "oven"): 0.4, ("microwave", "oven"): 0.6, ("sofa", "couch_cushion"): 0.4, ("shower", "door"): 0.25,
+    ("cabinet", "door"): 0.3, ("chair", "office_chair"): 0.9,
     ("gym_equipment", "bench"): 0.3, ("gym_equipment", "clothes"): 0.2, ("fireplace", "cabinet"): 0.3, ("lamp", "clothes"): 0.2,
 }
 SIMILARITY: dict[tuple[str, str], float] = {**_PAIRS, **{(b, a): v for (a, b), v in _PAIRS.items()}}
