@@ -107,6 +107,10 @@ class ProceduralWorld(World):
             else:
                 scenes = [self.scene(scene_id_for(s.seed, i)) for i in range(s.num_scenes)]
                 self._set = build_set(scenes, s)
+                if not self._set.episodes:
+                    self._set = None
+                    raise ValueError(f"no house of set {s.seed} admits an episode for goal_categories {list(s.goal_categories)}; "
+                                     "add categories, raise num_scenes or relax start_geodesic_min / goal_outside_start_room")
         return self._set
 
     def episodes(self) -> list[EpisodeSpec]:
