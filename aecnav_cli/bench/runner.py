@@ -23,6 +23,7 @@ Failure causes, decided once the episode ended, first match wins:
 
 from __future__ import annotations
 
+import io
 import math
 import random
 import sys
@@ -123,9 +124,7 @@ class _FrameRecorder:
         self.score.append(scene_score)
 
     def save(self, path: Path, spec: EpisodeSpec) -> None:
-        from aecnav_cli.bench.results import atomic_write_bytes  # late: results imports this module
-
-        import io
+        from aecnav_cli.bench.results import atomic_write_bytes
 
         cam = self.camera
         buf = io.BytesIO()
