@@ -40,6 +40,8 @@ class FloorPlan:
 
 def _room_types(n: int, rng: np.random.Generator) -> list[str]:
     types = ["living_room", "kitchen", "bedroom", "bathroom"][: max(3, min(n, 4))]
+    if n >= 5:  # larger homes have a study (where printers and monitors are)
+        types.append("office")
     if n >= 6:
         types.append("hallway")
     extra = ["bedroom", "bathroom", "office", "dining_room"]

@@ -119,6 +119,8 @@ def _kitchen(pl: Placer, r: int) -> None:
         for cat, p in (("coffee_machine", 0.6), ("microwave", 0.6), ("plant", 0.1), ("trash_can", 0.05)):
             if _maybe(rng, p):
                 pl.on(c, cat)
+        if _maybe(rng, 0.3):  # a stool at the counter (stool/chair confusion)
+            pl.relative(c, "stool", 0.55, rng.uniform(-0.4, 0.4), ignore_reserved=True)
     _wall_items(pl, r, [("refrigerator", 0.8), ("trash_can", 0.7), ("water_dispenser", 0.3), ("cabinet", 0.3), ("plant", 0.2)])
     if _maybe(rng, 0.4):  # an island with bar stools (stool/chair confusion)
         cen = _room_center(pl, r)
