@@ -135,18 +135,29 @@ class Controller:
 
     def _plan(self, goal_xy: np.ndarray, maps: TopDownMaps, agent_xy: np.ndarray) -> np.ndarray | None:
         """Shortest path (global cells) to the reachable cell nearest the goal; sets ``blocked``."""
-        cs = self.map_cfg.cell_size
         self.path_cells, self.blocked = None, True
-        field = paths_from(maps, agent_xy, self.overlay)
+        end = self._reach(goal_xy, maps, agent_xy, self.overlay)
+        if end is None and self.overlay.any() and self._reach(goal_xy, maps, agent_xy, None) is not None:
+            # the collision memory walls the agent in (blobs painted at a door): forget it
+            self.overlay.fill(False)
+            end = self._reach(goal_xy, maps, agent_xy, self.overlay)
+        if end is None:
+            return None
+        self.blocked = False
+        self.path_cells = end[0].path_to(end[1])
+        return self.path_cells
+
+    def _reach(self, goal_xy, maps: TopDownMaps, agent_xy, overlay):
+        """(path field, crop end cell) of the reachable cell nearest the goal, or None."""
+        cs = self.map_cfg.cell_size
+        field = paths_from(maps, agent_xy, overlay)
         if field is None:
             return None
         goal_rc = maps.world_to_cell(goal_xy) - field.origin
         end = nearest_true(field.dist >= 0, goal_rc, int(math.ceil(GOAL_REACH_M / cs)))
         if end is None or np.hypot(*(end - goal_rc)) * cs > GOAL_REACH_M:
             return None
-        self.blocked = False
-        self.path_cells = field.path_to(end)
-        return self.path_cells
+        return field, end
 
     def _remember(self, xy: np.ndarray, yaw: float, action: Action) -> Action:
         self._history.append((xy.copy(), action))

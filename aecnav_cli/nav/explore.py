@@ -38,10 +38,12 @@ TANGENT_HALF_M = 0.25
 MIN_UNKNOWN_AREA_M2 = 1.0
 """Unknown pockets smaller than this (the insides of furniture, shadows behind a chair leg) count as
 known, as VLFM fills small unexplored blobs: they are not worth a trip."""
+MAX_SEGMENT_RADIUS_M = 1.0
+"""Frontier segments are split until each piece lies within this of its mean (pieces up to ~2 m)."""
 SWITCH_CALLS = 3
 """Calls in a row on which another frontier must beat the current one by switch_margin to take over."""
 PATIENCE_CALLS = 25
-"""A target pursued this many calls without the path getting 0.25 m shorter is given up."""
+"""A target chosen this many times without its path getting 0.25 m shorter than its best is given up."""
 
 
 @dataclass
@@ -79,6 +81,24 @@ def minmax(x: np.ndarray) -> np.ndarray:
     return (x - lo) / (hi - lo)
 
 
+def split_segment(cells: np.ndarray, max_radius_cells: float) -> list[np.ndarray]:
+    """Split a frontier segment in halves across its principal axis until every piece's cells lie
+    within ``max_radius_cells`` of the piece's mean (as ApexNav/FUEL split large frontiers), so a
+    long frontier offers several targets. cells: (K, 2) int -> list of (K_i, 2)."""
+    out, todo = [], [cells]
+    while todo:
+        c = todo.pop()
+        mean = c.mean(axis=0)
+        d = c - mean
+        if len(c) < 4 or np.max(np.einsum("ij,ij->i", d, d)) <= max_radius_cells**2:
+            out.append(c)
+            continue
+        axis = np.linalg.eigh(d.T @ d)[1][:, -1]
+        side = d @ axis > 0
+        todo += [c[side], c[~side]]
+    return out
+
+
 def path_length_cells(path: np.ndarray) -> np.ndarray:
     """(P, 2) cells -> (P,) cumulative arc length in cells (0 at the first cell)."""
     if len(path) < 2:
@@ -103,7 +123,7 @@ class Explorer:
         self.frontiers: list[Frontier] = []
         self.current: Frontier | None = None
         self.blacklist: list[np.ndarray] = []
-        self._progress: tuple[np.ndarray, float, int] | None = None
+        self._pursuits: list[list] = []  # [target_cell, best cost_m so far, calls without progress]
         self._challenges = 0
         self._stamp_id = 0
         self._stamp.fill(0)
@@ -125,6 +145,12 @@ class Explorer:
         score; kept for the interface); blocked: optional (N, N) bool of cells planning must avoid
         (the controller's overlay). ``self.frontiers`` holds every scored frontier afterwards.
         """
+        found = self._best(maps, agent_xy, blocked)
+        if found is None and blocked is not None and blocked.any():
+            found = self._best(maps, agent_xy, None)  # the overlay may wall the agent in: ignore it
+        return found
+
+    def _best(self, maps: TopDownMaps, agent_xy: np.ndarray, blocked: np.ndarray | None) -> Frontier | None:
         cfg, cs = self.cfg, self.map_cfg.cell_size
         self.frontiers = []
         field = paths_from(maps, agent_xy, blocked)
@@ -164,7 +190,11 @@ class Explorer:
         reached = dist >= 0
         near_k = int(round(NEAR_TARGET_M / cs))
         cands = []
+        pieces = []
         for rr, cc in zip(np.split(fr, splits), np.split(fc, splits)):
+            pieces += split_segment(np.column_stack([rr, cc]), MAX_SEGMENT_RADIUS_M / cs)
+        for seg in pieces:
+            rr, cc = seg[:, 0], seg[:, 1]
             ok = reached[rr, cc]
             cen = np.array([rr.mean(), cc.mean()])
             if ok.any():
@@ -274,18 +304,24 @@ class Explorer:
         return first
 
     def _patience(self, cands: list[Frontier], chosen: Frontier) -> Frontier:
-        """Give up a target that the agent has not got closer to for PATIENCE_CALLS calls."""
+        """Give up a target chosen PATIENCE_CALLS times without its path ever getting 0.25 m shorter
+        than its best so far. Kept per target, so two targets the agent shuttles between both run
+        out of patience."""
         cs = self.map_cfg.cell_size
-        p = self._progress
-        same = p is not None and np.hypot(*(chosen.target_cell - p[0])) * cs < MATCH_RADIUS_M
-        if not same or chosen.cost_m < p[1] - 0.25:
-            self._progress = (chosen.target_cell.copy(), chosen.cost_m, 0)
+        i = next((k for k, p in enumerate(self._pursuits) if np.hypot(*(chosen.target_cell - p[0])) * cs < MATCH_RADIUS_M), None)
+        if i is None:
+            self._pursuits.append([chosen.target_cell.copy(), chosen.cost_m, 0])
+            del self._pursuits[:-8]  # a short memory of recent targets
             return chosen
-        self._progress = (p[0], p[1], p[2] + 1)
-        if p[2] + 1 < PATIENCE_CALLS:
+        rec = self._pursuits[i]
+        if chosen.cost_m < rec[1] - 0.25:
+            rec[1:] = [chosen.cost_m, 0]
+            return chosen
+        rec[2] += 1
+        if rec[2] < PATIENCE_CALLS:
             return chosen
         self.blacklist.append(chosen.target_cell.copy())
-        self._progress = None
+        del self._pursuits[i]
         others = [f for f in cands if f is not chosen]
         return max(others, key=lambda f: f.utility) if others else chosen
 

@@ -210,3 +210,28 @@ def test_information_gain_rays_count_unknown_cells_and_stop_at_obstacles():
     assert K.count_new_cells(explored, obstacles, twice, *one_ray, stamp, 4) == 4
     gains = K.path_gains(explored, obstacles, np.concatenate([east, twice]), np.array([0, 1, 3]), *one_ray, stamp, 5)
     assert gains.tolist() == [4, 4]
+
+
+def test_long_frontier_segments_are_split_into_pieces():
+    from aecnav_cli.nav.explore import split_segment
+
+    line = np.column_stack([np.full(100, 50), np.arange(100)])  # 5 m of frontier
+    pieces = split_segment(line, 20.0)  # pieces within 1 m of their mean
+    assert len(pieces) >= 3
+    assert sorted(map(tuple, np.concatenate(pieces))) == sorted(map(tuple, line))  # each cell once
+    for p in pieces:
+        assert np.max(np.hypot(*(p - p.mean(axis=0)).T)) <= 20.0
+    assert len(split_segment(line[:30], 20.0)) == 1
+
+
+def test_a_target_the_agent_never_gets_closer_to_is_given_up():
+    explored = np.zeros((N, N), bool)
+    explored[95:106, 50:150] = True
+    obstacles = np.zeros((N, N), bool)
+    obstacles[94, 49:151] = obstacles[106, 49:151] = True
+    maps = hand_maps(explored, obstacles)
+    ex = explorer(lambda_info=0.0, use_semantic=False)
+    xy = agent_xy(maps, (100, 70))  # the agent never moves (say, a glass door in the way)
+    picks = [ex.best_frontier(maps, xy, 0.0).target_cell[1] < 100 for _ in range(X.PATIENCE_CALLS + 2)]
+    assert all(picks[: X.PATIENCE_CALLS]) and not picks[-1]
+    assert len(ex.blacklist) == 1

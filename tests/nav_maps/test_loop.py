@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from aecnav_cli.kinds import Action
@@ -30,7 +28,7 @@ def test_exploration_covers_the_box_house_without_collisions_or_stop():
     map_cfg = MapConfig(size_cells=300)
     maps, explorer, ctrl = TopDownMaps(map_cfg), Explorer(ExploreConfig(), map_cfg), Controller(ControlConfig(), map_cfg)
     xy, yaw = np.array([-3.5, -3.0]), 0.3
-    bumps = 0
+    bumps, max_x = 0, -10.0
     for _ in range(220):
         T = pose_from_xy_yaw(xy[0], xy[1], yaw)
         maps.integrate(render_depth(boxes, CAMERA, T), CAMERA, T, 0.2)
@@ -42,8 +40,8 @@ def test_exploration_covers_the_box_house_without_collisions_or_stop():
             bumps += 1
         else:
             xy = new_xy
+        max_x = max(max_x, xy[0])
     house_cells = (10.0 * 8.0) / map_cfg.cell_size**2
     assert maps.explored.sum() > 0.85 * house_cells
     assert bumps <= 3
-    assert xy[0] > 0.0 or explorer.frontiers == []  # it left the first room
-    assert math.isfinite(yaw)
+    assert max_x > 1.0  # it went through the door into the east rooms
