@@ -126,8 +126,8 @@ class ProceduralWorld(World):
 
     # ---------------------------------------------------------------- episode
     def reset(self, episode: EpisodeSpec, seed: int) -> Observation:
+        self.episode_set()  # first: a file's goals and generator settings apply to its scenes
         scene = self.scene(episode.scene_id)
-        self.episode_set()
         for sid, other in self._scenes.items():
             if sid != episode.scene_id:
                 other.renderer.release_buffers()
