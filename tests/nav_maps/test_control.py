@@ -108,3 +108,30 @@ def test_no_progress_over_the_window_triggers_the_recovery_sequence():
     assert c.overlay[ahead[0], ahead[1]] and not c.overlay[tuple(maps.world_to_cell(xy))]
     first = actions.index(Action.TURN_RIGHT)
     assert actions[first : first + 3] == [Action.TURN_RIGHT] * 3
+
+
+def test_collision_memory_that_walls_the_agent_in_is_forgotten():
+    maps = hand_maps(*open_room())
+    c = controller(initial_spin=False)
+    xy = np.zeros(2)
+    rc = maps.world_to_cell(xy)
+    ring = np.zeros_like(c.overlay)
+    ring[rc[0] - 8 : rc[0] + 9, rc[1] - 8 : rc[1] + 9] = True
+    ring[rc[0] - 5 : rc[0] + 6, rc[1] - 5 : rc[1] + 6] = False
+    c.overlay[:] = ring
+    a = c.toward(np.array([1.5, 0.0]), maps, xy, 0.0)
+    assert not c.blocked and a == Action.MOVE_FORWARD and not c.overlay.any()
+
+
+def test_explorer_ignores_a_blocking_overlay_rather_than_giving_up():
+    from aecnav_cli.nav.explore import Explorer
+    from aecnav_cli.nav.params import ExploreConfig
+
+    explored = np.zeros((N, N), bool)
+    explored[40:81, 40:81] = True  # open to unknown all around
+    maps = hand_maps(explored, np.zeros((N, N), bool))
+    ex = Explorer(ExploreConfig(), MapConfig(size_cells=N))
+    walls = np.zeros((N, N), bool)
+    walls[52:69, 52:69] = True
+    walls[55:66, 55:66] = False
+    assert ex.best_frontier(maps, maps.cell_to_world(np.array([60, 60])), 0.0, blocked=walls) is not None
