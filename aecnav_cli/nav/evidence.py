@@ -3,8 +3,8 @@ belief that goal, confuser and miss evidence move; the stop rule reads the belie
 
 Per frame, each detection (mask, s_g, s_conf) with max(s_g, s_conf) >= tau_det is back-projected
 through depth into world points (every ``mask_stride``-th pixel off the mask's edge, outliers
-removed, voxel-downsampled) and joins the nearest cluster if that is closer than ``r_assoc``; otherwise it starts a new cluster
-at l = 0 that this observation updates at once. Then
+removed, voxel-downsampled) and joins the nearest cluster if that is closer than ``r_assoc``;
+otherwise it starts a new cluster at l = 0 that this observation updates at once. Then
 
     l <- clamp(l + dl_sem + dl_miss, l_min, l_max)
     dl_sem  = +alpha_sem rho logit(s~_g)     if s_g >= s_conf + delta
@@ -24,7 +24,13 @@ Choices the paper leaves open (docs/METHOD.md section 3):
   as seeing the point (no depth, no evidence of absence);
 - a frame whose gate stayed closed is a frame in which nothing was detected (misses apply);
 - commitment is sticky: the committed cluster stays committed while it is confident, else the most
-  confident cluster takes over.
+  confident cluster takes over. STOP: confident in >= stop_hits of the last stop_window frames and
+  within stop_distance (top-down) of the cluster's nearest point.
+
+``fusion="average"`` (ApexNav): a cluster's score is the running mean of its detections' s_g,
+confident above ``average_threshold``; no confuser or miss terms. ``fusion="none"`` (the paper's
+"w/o consolidation"): commit to the first detection with s_g >= tau_det and s_g >= s_conf, never
+revise, STOP within stop_distance of it.
 """
 
 from __future__ import annotations
