@@ -21,6 +21,7 @@ from aecnav_cli.kinds import (
     EpisodeSpec,
     Features,
     Observation,
+    Truth,
     World,
 )
 
@@ -89,7 +90,10 @@ def check_detections(dets: Any, obs: Observation) -> None:
 
 
 def synthetic_observation(width: int = 160, height: int = 120, seed: int = 0) -> Observation:
-    """A plausible frame for checking perception backends without a world."""
+    """A plausible frame for checking perception backends without a world.
+
+    It carries an empty ground truth (nothing but background), so backends that read truth
+    (the oracles) can be checked too; real backends never read it."""
     rng = np.random.default_rng(seed)
     cam = CameraIntrinsics.from_hfov(width, height, 79.0)
     rgb = rng.integers(0, 255, size=(height, width, 3), dtype=np.uint8)
@@ -97,7 +101,8 @@ def synthetic_observation(width: int = 160, height: int = 120, seed: int = 0) ->
     pose = np.eye(4)
     pose[:3, :3] = np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], dtype=float)  # OpenCV camera looking along world +x
     pose[2, 3] = 0.88
-    return Observation(rgb=rgb, depth_m=depth, camera=cam, pose_world_from_cam=pose)
+    truth = Truth(instance_ids=np.zeros((height, width), np.int32), categories={})
+    return Observation(rgb=rgb, depth_m=depth, camera=cam, pose_world_from_cam=pose, truth=truth)
 
 
 def check_world(world: World, report: CheckReport, max_steps: int = 5) -> None:
