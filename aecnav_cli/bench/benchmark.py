@@ -11,7 +11,7 @@ from typing import Any, Callable
 import yaml
 
 from aecnav_cli.bench import results as R
-from aecnav_cli.bench.executors import Outputs, RunnerFactory, execute
+from aecnav_cli.bench.executors import LocalPool, Outputs, RunnerFactory, execute
 from aecnav_cli.bench.runner import EpisodeRunner
 from aecnav_cli.bench.summary import write_summary
 from aecnav_cli.errors import AecnavError
@@ -108,10 +108,16 @@ def run_benchmark(
     cfg = prepare_dir(cfg, out_dir, resume=resume, registry=registry)
     if runner_factory is None:
         runner_factory = EpisodeRunner if registry is None else _RegistryRunner(registry)
-    in_process = cfg.run.executor == "local" and cfg.run.workers <= 1
-    runner = runner_factory(cfg) if in_process else None  # built once: it also lists the episodes
+    local = cfg.run.executor == "local"
+    one_file = record_frames is not None and Path(record_frames).suffix == ".npz"
+    # worker processes start first, so their start-up overlaps the listing of the episodes here
+    n_workers = min(cfg.run.workers, cfg.run.episodes or cfg.run.workers)
+    pool = LocalPool(cfg, n_workers, runner_factory) if local and n_workers > 1 and not one_file else None
+    runner, finished = None, False
     jsonl = out_dir / R.EPISODES_FILE
     try:
+        if local and pool is None:
+            runner = runner_factory(cfg)  # built once: it also lists the episodes
         specs = runner.episodes() if runner is not None else list_episodes(cfg, registry)
         done = {r["episode_id"] for r in R.read_episodes(jsonl)}
         todo = [s for s in specs if s.episode_id not in done]
@@ -137,8 +143,11 @@ def run_benchmark(
                 if one is not runner:
                     one.close()
         else:
-            execute(cfg, todo, on_result, runner_factory=runner_factory, outputs=outputs, runner=runner)
+            execute(cfg, todo, on_result, runner_factory=runner_factory, outputs=outputs, runner=runner, pool=pool)
+        finished = True
     finally:
+        if pool is not None:
+            pool.close(wait=finished)  # after an error or Ctrl-C, do not wait for queued episodes
         if runner is not None:
             runner.close()
         if jsonl.exists():

@@ -115,44 +115,77 @@ def _child_threads(n_threads: int) -> Iterator[None]:
                 os.environ[k] = v
 
 
-def run_local(
-    cfg: Any, specs: list[EpisodeSpec], on_result: OnResult, *, workers: int,
-    runner_factory: RunnerFactory = EpisodeRunner, outputs: Outputs | None = None, start_method: str = "spawn",
-) -> None:
+def _worker_ready() -> bool:
+    return _WORKER_RUNNER is not None
+
+
+class LocalPool:
     """``workers`` processes (``spawn`` context: safe with threads, CUDA and on every OS).
 
-    Each child limits its math libraries to ``cores // workers`` threads, so N workers do not
-    oversubscribe the machine.
+    The processes start, and build their runners, as soon as the pool exists, so that start-up
+    overlaps whatever the caller does next (listing the episodes). Each child limits its math
+    libraries to ``cores // workers`` threads, so N workers do not oversubscribe the machine.
     """
-    import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    from concurrent.futures.process import BrokenProcessPool
 
-    workers = max(1, min(int(workers), len(specs)))
+    def __init__(self, cfg: Any, workers: int, runner_factory: RunnerFactory = EpisodeRunner,
+                 start_method: str = "spawn") -> None:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.workers = max(1, int(workers))
+        threads = max(1, (os.cpu_count() or 1) // self.workers)
+        self.pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context(start_method),
+                                        initializer=_worker_init, initargs=(cfg, runner_factory))
+        with _child_threads(threads):
+            # one no-op per worker makes the executor spawn every process now
+            self._warm = [self.pool.submit(_worker_ready) for _ in range(self.workers)]
+
+    def run(self, specs: list[EpisodeSpec], on_result: OnResult, outputs: Outputs | None = None) -> None:
+        """Run ``specs``, calling ``on_result`` in this thread as each finishes."""
+        from concurrent.futures import FIRST_COMPLETED, wait
+        from concurrent.futures.process import BrokenProcessPool
+
+        pending = {self.pool.submit(_worker_run, s, _kw(outputs, s)): s for s in specs}
+        try:
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    spec = pending.pop(fut)
+                    try:
+                        result = fut.result()
+                    except BrokenProcessPool:
+                        raise AecnavError(
+                            f"a worker process died while running episode {spec.episode_id!r} (out of memory? a crash "
+                            "in a backend?); finished episodes are saved, rerun with --resume to continue"
+                        ) from None
+                    on_result(result)
+        except BaseException:
+            self.close(wait=False)
+            raise
+
+    def close(self, wait: bool = True) -> None:
+        """Stop the workers (without waiting, queued episodes are cancelled)."""
+        self.pool.shutdown(wait=wait, cancel_futures=not wait)
+
+    def __enter__(self) -> "LocalPool":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close(wait=exc[0] is None)
+
+
+def run_local(
+    cfg: Any, specs: list[EpisodeSpec], on_result: OnResult, *, workers: int,
+    runner_factory: RunnerFactory = EpisodeRunner, outputs: Outputs | None = None, pool: LocalPool | None = None,
+) -> None:
+    """Run ``specs`` on ``pool``, or on a new pool of ``workers`` processes closed afterwards."""
     if not specs:
         return
-    ctx = mp.get_context(start_method)
-    threads = max(1, (os.cpu_count() or 1) // workers)
-    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init, initargs=(cfg, runner_factory))
-    try:
-        with _child_threads(threads):
-            pending = {pool.submit(_worker_run, s, _kw(outputs, s)): s for s in specs}
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                spec = pending.pop(fut)
-                try:
-                    result = fut.result()
-                except BrokenProcessPool:
-                    raise AecnavError(
-                        f"a worker process died while running episode {spec.episode_id!r} (out of memory? a crash "
-                        "in a backend?); finished episodes are saved, rerun with --resume to continue"
-                    ) from None
-                on_result(result)
-    except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
+    if pool is not None:
+        pool.run(specs, on_result, outputs)
+        return
+    with LocalPool(cfg, min(int(workers), len(specs)), runner_factory) as own:
+        own.run(specs, on_result, outputs)
 
 
 # --------------------------------------------------------------------------------------------
@@ -230,14 +263,18 @@ def run_ray(
 
 def execute(
     cfg: Any, specs: list[EpisodeSpec], on_result: OnResult, *,
-    runner_factory: RunnerFactory = EpisodeRunner, outputs: Outputs | None = None, runner: EpisodeRunner | None = None,
+    runner_factory: RunnerFactory = EpisodeRunner, outputs: Outputs | None = None,
+    runner: EpisodeRunner | None = None, pool: LocalPool | None = None,
 ) -> None:
-    """Run ``specs`` with the executor and worker count ``cfg.run`` names."""
+    """Run ``specs`` with the executor and worker count ``cfg.run`` names.
+
+    ``runner``: an in-process runner to reuse (workers=1); ``pool``: started worker processes to use.
+    """
     run = cfg.run
     if run.executor == "ray":
         run_ray(cfg, specs, on_result, workers=run.workers, address=run.ray_address,
                 runner_factory=runner_factory, outputs=outputs)
-    elif run.workers <= 1 or len(specs) <= 1:
-        run_inprocess(cfg, specs, on_result, runner_factory=runner_factory, outputs=outputs, runner=runner)
+    elif pool is not None or (run.workers > 1 and len(specs) > 1):
+        run_local(cfg, specs, on_result, workers=run.workers, runner_factory=runner_factory, outputs=outputs, pool=pool)
     else:
-        run_local(cfg, specs, on_result, workers=run.workers, runner_factory=runner_factory, outputs=outputs)
+        run_inprocess(cfg, specs, on_result, runner_factory=runner_factory, outputs=outputs, runner=runner)

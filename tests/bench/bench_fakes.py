@@ -17,6 +17,7 @@ from aecnav_cli.nav.timing import StageTimer
 from aecnav_cli.kinds import Action, CameraIntrinsics, Detector, Encoder, EpisodeSpec, Features, Observation, Truth, World
 
 CATEGORIES = ("chair", "bed", "plant")
+_LISTING_ONLY = False  # a broken world still lists its episodes in the parent process (set by tests)
 H, W = 12, 16
 
 
@@ -25,6 +26,7 @@ class FakeSimSettings(BaseModel):
     n_episodes: int = Field(6, description="size of the episode set")
     fail_ids: list[str] = Field(default_factory=list, description="episodes whose reset raises")
     step_sleep_s: float = Field(0.0, description="sleep per act, to make episodes slow")
+    broken: bool = Field(False, description="the world cannot be built (a missing weight, say)")
 
 
 class FakeSettings(BaseModel):
@@ -34,6 +36,10 @@ class FakeSettings(BaseModel):
 
 class FakeWorld(World):
     def __init__(self, settings: FakeSimSettings) -> None:
+        if settings.broken and not _LISTING_ONLY:
+            from aecnav_cli.errors import BackendUnavailable
+
+            raise BackendUnavailable("fake world: weights missing; download them first")
         self.s = settings
         self.closed = False
 

@@ -127,3 +127,11 @@ def test_record_frames_writes_the_documented_npz(tmp_path):
 def test_record_frames_to_one_file_refuses_several_episodes(tmp_path):
     with pytest.raises(AecnavError, match="one episode"):
         _run(F.fake_config(episodes=3), tmp_path / "run", record_frames=tmp_path / "frames.npz")
+
+
+def test_workers_that_cannot_build_their_backends_fail_the_run_in_one_line(tmp_path, monkeypatch):
+    monkeypatch.setattr(F, "_LISTING_ONLY", True)  # the parent lists; the spawned workers fail to build
+    with pytest.raises(AecnavError, match="weights missing") as info:
+        _run(F.fake_config(sim_broken=True, workers=2), tmp_path / "run")
+    assert "\n" not in str(info.value)
+    assert not (tmp_path / "run" / R.EPISODES_FILE).exists()  # nothing recorded as a result
