@@ -26,7 +26,7 @@ ARRIVED_M = 0.2
 BUMP_M = 0.02
 """A MOVE_FORWARD that moved the agent less than this hit something: the cells ahead are blocked."""
 RECOVERY = (Action.TURN_RIGHT, Action.TURN_RIGHT, Action.TURN_RIGHT, Action.MOVE_FORWARD)
-"""What the controller does once it is stuck (after re-planning around the blocked cells)."""
+"""What the controller does once it is stuck without a collision to explain it (after re-planning)."""
 
 
 def wrap(a: float) -> float:
@@ -36,6 +36,10 @@ def wrap(a: float) -> float:
 
 class Controller:
     """Discrete-action path follower with the initial 360 deg turn and stuck recovery.
+
+    Collisions (a MOVE_FORWARD that did not move the agent) block the cells ahead in ``overlay`` and
+    are remembered per spot: the next forward move from there tries the nearest heading on the
+    turn grid that has not failed yet, so a wedged agent probes its way out.
 
     Attributes:
         path_cells: (P, 2) int global (row, col) of the current plan, agent first, or None.
@@ -66,6 +70,8 @@ class Controller:
         self._history: deque = deque(maxlen=self.cfg.stuck_steps)
         self._last: tuple[np.ndarray, float, Action] | None = None
         self._recovery: list[Action] = []
+        self._bump_yaws: list[float] = []  # headings whose MOVE_FORWARD failed at the current spot
+        self._escape_yaw: float | None = None  # a heading to turn to and try after a bump
 
     def spinning(self) -> bool:
         """True while the initial 360 deg turn is in progress."""
@@ -108,7 +114,31 @@ class Controller:
             return self._remember(agent_xy, agent_yaw_rad, self._turn_to(math.atan2(to_goal[1], to_goal[0]), agent_yaw_rad, Action.TURN_LEFT))
         aim = self._aim(plan, path_xy, agent_xy, maps)
         d = aim - agent_xy
-        return self._remember(agent_xy, agent_yaw_rad, self._turn_to(math.atan2(d[1], d[0]), agent_yaw_rad, Action.MOVE_FORWARD))
+        bearing = math.atan2(d[1], d[0])
+        action = self._turn_to(bearing, agent_yaw_rad, Action.MOVE_FORWARD)
+        if self._escape_yaw is None and action == Action.MOVE_FORWARD and self._bumped(agent_yaw_rad):
+            self._escape_yaw = self._escape_heading(bearing, agent_yaw_rad)
+        if self._escape_yaw is not None:
+            action = self._turn_to(self._escape_yaw, agent_yaw_rad, Action.MOVE_FORWARD)
+            if action == Action.MOVE_FORWARD:
+                self._escape_yaw = None
+        return self._remember(agent_xy, agent_yaw_rad, action)
+
+    def _bumped(self, yaw: float) -> bool:
+        """Whether moving forward along ``yaw`` already failed at the current spot."""
+        half = math.radians(self.cfg.turn_deg) / 2.0
+        return any(abs(wrap(yaw - b)) < half for b in self._bump_yaws)
+
+    def _escape_heading(self, bearing: float, yaw: float) -> float | None:
+        """The turn-grid heading closest to ``bearing`` that has not bumped here (None: all did)."""
+        step = math.radians(self.cfg.turn_deg)
+        n = max(int(round(2 * math.pi / step)), 1)
+        options = [yaw + k * step for k in range(1, n)]
+        options = [h for h in options if not self._bumped(h)]
+        if not options:
+            self._bump_yaws = []  # every direction failed: start probing afresh
+            return None
+        return min(options, key=lambda h: abs(wrap(h - bearing)))
 
     # ---------------------------------------------------------------------------------------
     def _turn_to(self, bearing: float, yaw: float, otherwise: Action) -> Action:
@@ -170,7 +200,9 @@ class Controller:
             return
         prev_xy, prev_yaw, _ = self._last
         if np.hypot(*(xy - prev_xy)) >= BUMP_M:
+            self._bump_yaws = []  # it moved: the headings that failed elsewhere do not matter here
             return
+        self._bump_yaws.append(prev_yaw)
         ahead = prev_xy + self._ahead_m() * np.array([math.cos(prev_yaw), math.sin(prev_yaw)])
         self._paint(maps.world_to_cell(ahead))
 

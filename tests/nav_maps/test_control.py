@@ -135,3 +135,17 @@ def test_explorer_ignores_a_blocking_overlay_rather_than_giving_up():
     walls[52:69, 52:69] = True
     walls[55:66, 55:66] = False
     assert ex.best_frontier(maps, maps.cell_to_world(np.array([60, 60])), 0.0, blocked=walls) is not None
+
+
+def test_after_a_collision_the_next_forward_move_tries_another_heading():
+    maps = hand_maps(*open_room())
+    c = controller(initial_spin=False)
+    c._paint = lambda rc: None  # no overlay: the plan keeps pointing straight into the obstacle
+    xy, yaw, goal = np.array([-1.0, 0.0]), 0.0, np.array([1.5, 0.0])
+    assert c.toward(goal, maps, xy, yaw) == Action.MOVE_FORWARD
+    turn = c.toward(goal, maps, xy, yaw)  # it did not move: a collision straight ahead
+    assert turn in (Action.TURN_LEFT, Action.TURN_RIGHT)
+    xy, yaw = step(xy, yaw, turn)
+    assert c.toward(goal, maps, xy, yaw) == Action.MOVE_FORWARD  # along the new heading (+-30 deg)
+    xy2, _ = step(xy, yaw, Action.MOVE_FORWARD)
+    assert c.toward(goal, maps, xy2, yaw) != Action.STOP and c._bump_yaws == []  # moved: forgotten
