@@ -1,13 +1,15 @@
 """Active evidence acquisition (paper Sec. III-C, Eq. 8-9): which frontier to explore next.
 
-For every frontier segment f (explored free cells next to unknown cells, 8-connected, at least
-``min_frontier_cells``): one shortest-path search from the agent on the navigable grid gives the
-path pi(f); viewpoints every ``viewpoint_stride`` along it look along the path tangent (the last one
-toward nearby unknown cells); fan rays from each viewpoint give G(f), the number of distinct unknown
-cells they would reveal; C(f) is the path length in metres and S(f) the best value-map value within
-``semantic_radius`` of the frontier. U(f) = S~ + lambda_info G~ - lambda_dist C~, tilde = min-max
-normalisation over the current frontier set. All work is done on the bounding box of known cells.
-"""
+For every frontier segment f (explored free cells 4-adjacent to unknown cells, grouped 8-connected,
+at least ``min_frontier_cells``, long ones split into pieces of up to ~2 m): one shortest-path search
+from the agent on the navigable grid gives the path pi(f); viewpoints every ``viewpoint_stride``
+along it look along the path tangent (the last one toward nearby unknown cells); fan rays from each
+viewpoint give G(f), the number of distinct unknown cells they would reveal; C(f) is the path length
+in metres and S(f) the best value-map value within ``semantic_radius`` of the frontier's target cell.
+U(f) = S~ + lambda_info G~ - lambda_dist C~, tilde = min-max normalisation over the current frontier
+set. Unknown pockets under MIN_UNKNOWN_AREA_M2 make no frontier, and a frontier with G(f) = 0 is not
+a candidate. The choice is sticky (hysteresis) and targets that never get closer are given up.
+All work is done on the bounding box of known cells."""
 
 from __future__ import annotations
 
