@@ -54,6 +54,8 @@ class Agent:
         self.last_reason = ""
         """Why the last action was chosen ("initial spin", "explore", "approach cluster 3", "target reached", "no frontiers")."""
         self._snapshot: dict[str, Any] = {}
+        self.last_features = None
+        self.last_detections: list = []
 
     @property
     def timings_ms(self) -> dict[str, list[float]]:
@@ -84,6 +86,7 @@ class Agent:
         with t.stage("perception"):  # one encoder pass; the detector only when the gate opens
             seen = perceive(obs, self.encoder, self.detector, self.gate)
         features, detections, gate_open = seen.features, seen.detections, seen.gate_open
+        self.last_features, self.last_detections = features, detections  # what this step saw, for recordings
         with t.stage("mapping"):
             self.maps.integrate(obs.depth_m, obs.camera, obs.pose_world_from_cam, features.scene_score)
         with t.stage("evidence"):

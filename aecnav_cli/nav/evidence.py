@@ -258,6 +258,8 @@ class Evidence:
         self._next_id = 0
         self._committed_id: int | None = None
         self._rng = np.random.default_rng(0)
+        self.last_assignments: list[int | None] = []
+        """Per detection of the last frame, the id of the cluster it joined (None: dropped, no points)."""
 
     # -- per frame ---------------------------------------------------------------------------
 
@@ -265,18 +267,22 @@ class Evidence:
         """Fold one frame's detections (empty when the gate stayed closed) into the clusters."""
         self.frame += 1
         cfg = self.cfg
-        kept = [d for d in detections if max(d.goal_score, d.confuser_score) >= cfg.tau_det]
+        keep = [max(d.goal_score, d.confuser_score) >= cfg.tau_det for d in detections]
+        kept = [d for d, k in zip(detections, keep) if k]
         self.n_dropped += len(detections) - len(kept)
+        self.last_assignments = [None] * len(detections)
         if cfg.fusion == "none":
-            self._update_none(kept, obs)
+            self._update_none(kept, obs)  # no association in this mode: nothing "joins"
             return
         dl: dict[int, float] = {}
         matched: set[int] = set()
-        for det in kept:
+        kept_index = [i for i, k in enumerate(keep) if k]
+        for i, det in zip(kept_index, kept):
             pts = self.instance_points(det, obs)
             if len(pts) == 0:
                 continue
             cluster, rho = self._associate(pts)
+            self.last_assignments[i] = cluster.id
             self._observe(cluster, det)
             matched.add(cluster.id)
             if cfg.fusion == "logodds":
