@@ -135,3 +135,11 @@ def test_workers_that_cannot_build_their_backends_fail_the_run_in_one_line(tmp_p
         _run(F.fake_config(sim_broken=True, workers=2), tmp_path / "run")
     assert "\n" not in str(info.value)
     assert not (tmp_path / "run" / R.EPISODES_FILE).exists()  # nothing recorded as a result
+
+
+def test_record_frames_to_a_folder_writes_one_file_per_episode_from_worker_processes(tmp_path):
+    _run(F.fake_config(episodes=3, workers=2), tmp_path / "run", record_frames=tmp_path / "frames")
+    steps = {r["episode_id"]: r["steps"] for r in _lines(tmp_path / "run")}
+    for eid, n in steps.items():
+        with np.load(tmp_path / "frames" / f"{eid}.npz") as z:
+            assert z["depth"].shape[0] == n and str(z["episode_id"]) == eid
