@@ -26,6 +26,12 @@ before each frame, untimed). Prints a table, then one JSON line:
 ``{"frames", "stages": {name: {"median_ms", "p95_ms"}}, "total_median_ms", "total_p95_ms", ...}``
 with total = evidence + mapping + planning per frame. The first ``--warmup`` frames (default 3;
 they include numba's compile or cache load) are left out of the statistics.
+
+Reference (2026-12-12, the 2-core shared dev machine, 1000 x 1000 cells, 640 x 480 depth, stride 2):
+    python benchmarks/step_latency.py --synthetic 200
+    mapping 1.49 / 1.73, planning 4.19 / 5.47, total 5.67 / 6.99 ms (median / p95, wall clock;
+    evidence ~0.01 ms: no clusters without detections). A 500-step procedural-world episode
+    recorded with --record-frames: total 4.58 / 8.48 ms.
 """
 
 from __future__ import annotations
