@@ -60,6 +60,9 @@ def prepare_dir(cfg: Any, out_dir: Path, *, resume: bool, registry: Any = None) 
             cfg = RunConfig.from_data(stored, registry)
         else:
             R.check_same_config(stored, cfg.to_data(), out_dir)
+            if R.extends(stored, cfg.to_data()):  # a longer run of the same episodes: record the new length
+                stored = {**stored, "run": {**(stored.get("run") or {}), "episodes": cfg.run.episodes}}
+                R.atomic_write_text(out_dir / R.CONFIG_FILE, yaml.safe_dump(stored, sort_keys=False))
         R.repair_jsonl(out_dir / R.EPISODES_FILE)
         return cfg
     if cfg is None:

@@ -220,9 +220,23 @@ def _get(data: Any, dotted: str) -> Any:
     return data
 
 
+def extends(stored: dict, requested: dict) -> bool:
+    """True when ``requested`` asks for more of the same episode set than ``stored`` (a longer run).
+
+    The episodes of a run are the first ``run.episodes`` of the world's fixed list, so the first N of
+    a longer run are exactly the N episodes already done: resuming may extend a run.
+    """
+    old = (stored.get("run") or {}).get("episodes")
+    new = (requested.get("run") or {}).get("episodes")
+    return old is not None and (new is None or int(new) > int(old))
+
+
 def check_same_config(stored: dict, requested: dict, result_dir: Path) -> None:
-    """One-line error unless two configs agree on everything that affects results."""
+    """One-line error unless two configs agree on everything that affects results (a resume may
+    raise ``run.episodes``: see :func:`extends`)."""
     a, b = _comparable(stored), _comparable(requested)
+    if extends(stored, requested):
+        a["run"]["episodes"] = b["run"].get("episodes")
     diff = _first_difference(a, b)
     if diff:
         raise AecnavError(

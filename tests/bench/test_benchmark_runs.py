@@ -34,9 +34,9 @@ def test_resume_runs_only_the_missing_episodes(tmp_path):
     _run(F.fake_config(episodes=3), out)
     assert [r["episode_id"] for r in _lines(out)] == ["ep000", "ep001", "ep002"]
     seen = []
-    # same results-relevant config but more episodes is a different config: refuse ...
+    # fewer episodes than the folder's run is a different config: refuse ...
     with pytest.raises(AecnavError, match="run.episodes"):
-        _run(F.fake_config(episodes=6), out, resume=True)
+        _run(F.fake_config(episodes=2), out, resume=True)
     # ... while the folder's own config resumes, and executor settings may change
     (out / R.EPISODES_FILE).write_text("\n".join(json.dumps(r) for r in _lines(out)[:1]) + "\n")
     _run(F.fake_config(episodes=3, workers=2), out, resume=True, progress=lambda d, t, r: seen.append((d, t, r and r["episode_id"])))
@@ -143,3 +143,14 @@ def test_record_frames_to_a_folder_writes_one_file_per_episode_from_worker_proce
     for eid, n in steps.items():
         with np.load(tmp_path / "frames" / f"{eid}.npz") as z:
             assert z["depth"].shape[0] == n and str(z["episode_id"]) == eid
+
+
+def test_resume_with_more_episodes_extends_the_run_and_matches_a_fresh_long_run(tmp_path):
+    _run(F.fake_config(episodes=2), tmp_path / "short")
+    _run(F.fake_config(episodes=5), tmp_path / "short", resume=True)
+    _run(F.fake_config(episodes=5), tmp_path / "long")
+    short = {r["episode_id"]: _untimed(r) for r in _lines(tmp_path / "short")}
+    assert short == {r["episode_id"]: _untimed(r) for r in _lines(tmp_path / "long")} and len(short) == 5
+    assert R.read_config_data(tmp_path / "short")["run"]["episodes"] == 5
+    with pytest.raises(AecnavError, match="nav.control.max_steps"):
+        _run(F.fake_config(episodes=6, max_steps=7), tmp_path / "short", resume=True)
