@@ -200,7 +200,8 @@ def ablation_rows(out_dir: Path) -> list[dict[str, Any]]:
 def _p(x: float | None, signed: bool = False) -> str:
     if x is None:
         return "-"
-    return f"{100 * x:+.1f}" if signed else f"{100 * x:.1f}"
+    v = 100 * x if abs(100 * x) >= 0.05 else 0.0  # no "-0.0"
+    return f"{v:+.1f}" if signed else f"{v:.1f}"
 
 
 def _n(x: float | None, fmt: str) -> str:
