@@ -238,7 +238,7 @@ class EpisodeRunner:
 
             steplog = EpisodeRecorder(Path(recording_dir), spec.episode_id)
         try:
-            loop = self._loop(spec, obs, sensing, start_len, frames, steplog)
+            loop = self._loop(spec, obs, sensing, frames, steplog)
         finally:
             if steplog is not None:
                 steplog.close()
@@ -274,7 +274,7 @@ class EpisodeRunner:
             ),
         }
 
-    def _loop(self, spec: EpisodeSpec, obs: Observation, sensing: list[float], start_len: dict[str, int],
+    def _loop(self, spec: EpisodeSpec, obs: Observation, sensing: list[float],
               frames: _FrameRecorder | None, steplog: Any) -> dict[str, Any]:
         """Step until STOP or the budget; the runner's bookkeeping beside the agent's decisions."""
         agent, world = self.agent, self.world
@@ -293,8 +293,7 @@ class EpisodeRunner:
             if frames is not None:
                 frames.add(obs, self._tap.last_scene_score)
             if steplog is not None:
-                step_ms = {"sensing": sensing[-1]}
-                step_ms.update({k: v[-1] for k, v in _timings(agent).items() if len(v) > start_len.get(k, 0)})
+                step_ms = {"sensing": sensing[-1], **_last_step_ms(agent)}
                 steplog.add_step(step, obs, agent, action, step_ms, goals_xy)
             if not out["committed"] and evidence is not None and evidence.committed() is not None:
                 out["committed"] = True
@@ -328,6 +327,13 @@ def _timings(agent: Any) -> dict[str, list[float]]:
     """The agent's per-stage ms lists (re-read each time: an agent may replace the dict on reset)."""
     timings = getattr(agent, "timings_ms", None)
     return timings if timings is not None else {}
+
+
+def _last_step_ms(agent: Any) -> dict[str, float]:
+    """The stages that ran in the agent's last step and their ms (a stage that did not run, such as
+    planning on STOP, is absent rather than repeated from an earlier step)."""
+    timer = getattr(agent, "timer", None)
+    return dict(getattr(timer, "last", None) or {})
 
 
 def _maybe_float(value: Any) -> float | None:

@@ -19,12 +19,14 @@ class StageTimer:
         self.ms: dict[str, list[float]] = {name: [] for name in stages}
         """Stage -> one entry (ms) per step in which the stage ran; the declared stages always present."""
         self._current: dict[str, float] = {}
+        self.last: dict[str, float] = {}
+        """The stage totals of the last finished step: only the stages that ran in it."""
 
     def reset(self) -> None:
         """Forget every timing (a new episode)."""
         for values in self.ms.values():
             values.clear()
-        self._current = {}
+        self._current, self.last = {}, {}
 
     @contextmanager
     def stage(self, name: str) -> Iterator[None]:
@@ -38,6 +40,7 @@ class StageTimer:
     def end_step(self) -> dict[str, float]:
         """Close the step: record its stage totals and return them."""
         step, self._current = self._current, {}
+        self.last = step
         for name, ms in step.items():
             self.ms.setdefault(name, []).append(ms)
         return step
