@@ -51,6 +51,15 @@ def by_side(frontiers, col=None, row=None):
     return {("south" if f.target_cell[0] < row else "north"): f for f in frontiers}
 
 
+
+def corridor_maps():
+    """A walled strip of explored cells, rows 95-105, cols 50-149, open (unknown) at both ends."""
+    explored = np.zeros((N, N), bool)
+    explored[95:106, 50:150] = True
+    obstacles = np.zeros((N, N), bool)
+    obstacles[94, 49:151] = obstacles[106, 49:151] = True
+    return hand_maps(explored, obstacles)
+
 def test_minmax_normalises_to_unit_range_and_a_constant_term_to_zero():
     assert minmax([2.0, 4.0, 3.0]).tolist() == [0.0, 1.0, 0.5]
     assert minmax([7.0, 7.0, 7.0]).tolist() == [0.0, 0.0, 0.0]
@@ -83,11 +92,7 @@ def test_open_room_beats_corridor_on_information_gain():
 
 
 def test_near_frontier_beats_far_one_on_cost():
-    explored = np.zeros((N, N), bool)
-    explored[95:106, 50:150] = True  # a strip, open (unknown) at both ends and along its sides
-    obstacles = np.zeros((N, N), bool)
-    obstacles[94, 49:151] = obstacles[106, 49:151] = True
-    maps = hand_maps(explored, obstacles)
+    maps = corridor_maps()
     ex = explorer(lambda_info=0.0, use_semantic=False)
     best = ex.best_frontier(maps, agent_xy(maps, (100, 70)), 0.0)
     side = by_side(ex.frontiers, col=100)
@@ -101,11 +106,7 @@ def test_near_frontier_beats_far_one_on_cost():
 
 
 def test_utility_is_the_sum_of_normalised_terms_and_semantic_term_can_be_dropped():
-    explored = np.zeros((N, N), bool)
-    explored[95:106, 50:150] = True
-    obstacles = np.zeros((N, N), bool)
-    obstacles[94, 49:151] = obstacles[106, 49:151] = True
-    maps = hand_maps(explored, obstacles)
+    maps = corridor_maps()
     maps.value[95:106, 140:150] = 0.8  # the far end looks promising
     xy = agent_xy(maps, (100, 70))
     ex = explorer(lambda_info=0.5, lambda_dist=0.5)
@@ -142,11 +143,7 @@ def test_current_frontier_is_kept_unless_another_beats_it_by_the_margin():
 
 
 def test_excluded_and_reached_targets_are_not_chosen_again():
-    explored = np.zeros((N, N), bool)
-    explored[95:106, 50:150] = True
-    obstacles = np.zeros((N, N), bool)
-    obstacles[94, 49:151] = obstacles[106, 49:151] = True
-    maps = hand_maps(explored, obstacles)
+    maps = corridor_maps()
     ex = explorer(lambda_info=0.0, use_semantic=False)
     near = ex.best_frontier(maps, agent_xy(maps, (100, 70)), 0.0)
     ex.exclude(near.target_cell)
@@ -225,11 +222,7 @@ def test_long_frontier_segments_are_split_into_pieces():
 
 
 def test_a_target_the_agent_never_gets_closer_to_is_given_up():
-    explored = np.zeros((N, N), bool)
-    explored[95:106, 50:150] = True
-    obstacles = np.zeros((N, N), bool)
-    obstacles[94, 49:151] = obstacles[106, 49:151] = True
-    maps = hand_maps(explored, obstacles)
+    maps = corridor_maps()
     ex = explorer(lambda_info=0.0, use_semantic=False)
     xy = agent_xy(maps, (100, 70))  # the agent never moves (say, a glass door in the way)
     picks = [ex.best_frontier(maps, xy, 0.0).target_cell[1] < 100 for _ in range(X.PATIENCE_CALLS + 2)]

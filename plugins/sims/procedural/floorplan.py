@@ -111,6 +111,13 @@ def _fill_leftovers(grid: np.ndarray, inside: np.ndarray) -> None:
             return
 
 
+def _true_runs(line: np.ndarray) -> list[tuple[int, int]]:
+    """Half-open [start, end) index ranges of the runs of True in a 1-D bool array."""
+    padded = np.concatenate(([False], line.astype(bool), [False]))
+    edges = np.flatnonzero(padded[1:] != padded[:-1])
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist()))
+
+
 def shared_runs(grid: np.ndarray, a: int, b: int) -> list[tuple[tuple[float, float], tuple[float, float]]]:
     """Straight runs of cell edges shared by rooms a and b, as ((x0, y0), (x1, y1)) in metres."""
     runs = []
@@ -118,25 +125,9 @@ def shared_runs(grid: np.ndarray, a: int, b: int) -> list[tuple[tuple[float, flo
     va = ((grid[:, :-1] == a) & (grid[:, 1:] == b)) | ((grid[:, :-1] == b) & (grid[:, 1:] == a))
     ha = ((grid[:-1, :] == a) & (grid[1:, :] == b)) | ((grid[:-1, :] == b) & (grid[1:, :] == a))
     for c in range(va.shape[1]):
-        r = 0
-        while r < va.shape[0]:
-            if va[r, c]:
-                r1 = r
-                while r1 < va.shape[0] and va[r1, c]:
-                    r1 += 1
-                runs.append(((c + 1.0, float(r)), (c + 1.0, float(r1))))
-                r = r1
-            r += 1
+        runs += [((c + 1.0, float(r0)), (c + 1.0, float(r1))) for r0, r1 in _true_runs(va[:, c])]
     for r in range(ha.shape[0]):
-        c = 0
-        while c < ha.shape[1]:
-            if ha[r, c]:
-                c1 = c
-                while c1 < ha.shape[1] and ha[r, c1]:
-                    c1 += 1
-                runs.append(((float(c), r + 1.0), (float(c1), r + 1.0)))
-                c = c1
-            c += 1
+        runs += [((float(c0), r + 1.0), (float(c1), r + 1.0)) for c0, c1 in _true_runs(ha[r, :])]
     return runs
 
 
