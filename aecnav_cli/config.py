@@ -180,7 +180,7 @@ def apply_overrides_to_data(data: dict[str, Any], overrides: Iterable[str]) -> d
     data = copy.deepcopy(data) if data else {}
     for text in overrides:
         path, value = parse_override(text)
-        if path[0] in ("sim", "robot") and len(path) >= 1:
+        if path[0] in ("sim", "robot"):
             other = "robot" if path[0] == "sim" else "sim"
             if other in data and path[0] not in data:
                 data.pop(other)  # --set robot.type=go2 on a sim config switches the world
