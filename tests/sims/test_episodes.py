@@ -156,3 +156,14 @@ def test_written_file_is_not_left_half_written(tmp_path):
                         {"a.glb_chair": [ObjectGoal(1, "chair", np.zeros(3))]}, {"chair": 0})
     write_objectnav(tmp_path / "x.json.gz", data)
     assert [p.name for p in tmp_path.iterdir()] == ["x.json.gz"]
+
+
+def test_geodesic_to_goal_reads_episode_frame_points(small_world):
+    ep = small_world.episodes()[0]
+    small_world.reset(ep, 0)
+    start = small_world.geodesic_to_goal(np.zeros(2))  # the episode frame starts at the start position
+    assert start == pytest.approx(small_world.metrics()["geodesic_start_to_goal"])
+    assert start > 1.0
+    vp = small_world.view_points()[0]  # episode frame
+    assert small_world.geodesic_to_goal(vp) < 0.1
+    assert small_world.geodesic_to_goal(np.array([1e3, 1e3])) == math.inf

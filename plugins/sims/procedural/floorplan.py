@@ -3,9 +3,11 @@
 ProcTHOR (allenai/procthor, procthor/generation/floorplan_generation.py) follows Lopes et al.'s
 constrained growth: rooms get target areas, seed cells are spread over the house, each room grows
 as a rectangle, leftovers fill L-shapes and go to the neighbour with the most contact, bad layouts
-are resampled. Doors follow procthor/generation/doors.py in spirit: public rooms (living room,
-hallway, kitchen, dining room) connect to each other, private rooms to a public neighbour, and a
-spanning tree guarantees every room is reachable.
+are resampled. Doors follow procthor/generation/doors.py in spirit: a spanning tree over the
+adjacency graph guarantees every room is reachable, and its edge costs prefer public-public links
+(living room, hallway, kitchen, dining room), then private-public ones. They are preferences, not
+ProcTHOR's rule that private rooms hang off a public neighbour: a bathroom or bedroom can end up
+between two other rooms (house 0 of seed 0 reaches its living room through the bathroom).
 """
 
 from __future__ import annotations

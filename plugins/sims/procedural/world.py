@@ -236,6 +236,14 @@ class ProceduralWorld(World):
         pts = np.concatenate(vps) if vps else np.zeros((0, 3))
         return (pts @ ep["ep_from_house"][:3, :3].T + ep["ep_from_house"][:3, 3])[:, :2]
 
+    def geodesic_to_goal(self, xy: np.ndarray) -> float:
+        """Geodesic metres from ``xy`` (episode frame) to the nearest view point of the current goal; inf if
+        unreachable or off the house. Ground truth, for benchmarks that bound what a perfect prior could do."""
+        ep = self._ep
+        house_from_ep = np.linalg.inv(ep["ep_from_house"])
+        p = house_from_ep[:2, :2] @ np.asarray(xy, float)[:2] + house_from_ep[:2, 3]
+        return float(ep["scene"].geodesic(ep["spec"].object_category, p))
+
     def set_agent_pose(self, x: float, y: float, yaw: float) -> Observation:
         """Put the agent at (x, y, yaw) of the house frame (tests and tools; adds no path length)."""
         if not self._ep["scene"].nav.is_navigable(np.array([x, y])):
