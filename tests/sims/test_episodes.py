@@ -3,6 +3,7 @@
 import gzip
 import json
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from aecnav_cli.bench.episodes import (
 )
 from aecnav_cli.kinds import Action, EpisodeSpec
 from aecnav_plugins.sims.procedural import ProceduralSettings
+from aecnav_plugins.sims.procedural.house import generate_house
 from aecnav_plugins.sims.procedural.world import ProceduralWorld
 
 
@@ -167,3 +169,19 @@ def test_geodesic_to_goal_reads_episode_frame_points(small_world):
     vp = small_world.view_points()[0]  # episode frame
     assert small_world.geodesic_to_goal(vp) < 0.1
     assert small_world.geodesic_to_goal(np.array([1e3, 1e3])) == math.inf
+
+
+def test_private_rooms_setting_builds_leaf_houses_and_is_written_with_the_set(tmp_path):
+    from tests.sims.conftest import SMALL
+
+    world = ProceduralWorld(ProceduralSettings(**{**SMALL, "num_scenes": 1, "private_rooms": "leaf"}))
+    ep = world.episodes()[0]
+    house = world.scene(ep.scene_id).house
+    assert house.to_dict() == generate_house(0, 0, private_leaves=True).to_dict()
+    assert house.to_dict() != generate_house(0, 0).to_dict()  # house 0 routes through its bathroom by default
+    path = world.write_episodes(tmp_path / "leaf.json.gz")
+    assert read_objectnav(path).extra["aecnav"]["private_rooms"] == "leaf"
+    # without the house specs, a reader with the default setting regenerates leaf houses from the file's record
+    shutil.rmtree(tmp_path / "scenes")
+    again = ProceduralWorld(ProceduralSettings(**{**SMALL, "episodes_file": str(path)}))
+    assert again.scene(ep.scene_id).house.to_dict() == house.to_dict()

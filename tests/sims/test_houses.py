@@ -100,6 +100,41 @@ def test_houses_have_3_to_10_rooms_doors_that_connect_them_and_real_wall_heights
             assert np.sum(h.grid == r.id) >= 4
 
 
+def _door_count(house):
+    return Counter(i for d in house.doors for i in (d["a"], d["b"]))
+
+
+def test_private_leaves_gives_each_private_room_one_door_to_a_public_room():
+    from aecnav_plugins.sims.procedural.floorplan import PUBLIC
+
+    for i in range(16):
+        h = generate_house(0, i, private_leaves=True)
+        doors = _door_count(h)
+        for r in h.rooms:
+            if r.type not in PUBLIC:
+                assert doors[r.id] == 1, (i, r.type)
+                d = next(d for d in h.doors if r.id in (d["a"], d["b"]))
+                assert h.rooms[d["b"] if d["a"] == r.id else d["a"]].type in PUBLIC
+        parent = list(range(len(h.rooms)))
+
+        def find(k):
+            while parent[k] != k:
+                k = parent[k]
+            return k
+
+        for d in h.doors:
+            parent[find(d["a"])] = find(d["b"])
+        assert len({find(k) for k in range(len(h.rooms))}) == 1
+
+
+def test_by_default_a_private_room_can_lie_between_two_rooms(houses):
+    from aecnav_plugins.sims.procedural.floorplan import PUBLIC
+
+    h = houses[0]  # the floor-plan docstring names this house
+    bath = next(r.id for r in h.rooms if r.type == "bathroom")
+    assert h.rooms[bath].type not in PUBLIC and _door_count(h)[bath] == 2
+
+
 def test_the_agent_can_walk_into_almost_every_room(houses):
     reached = total = 0
     for h in houses[:8]:

@@ -85,5 +85,6 @@ def build_set(scenes: list[Scene], s: ProceduralSettings) -> ObjectNavSet:
         goals.update(g)
     cats = {c: i for i, c in enumerate(s.goal_categories)}
     extra = {"aecnav": {"generator": "procedural", "version": GENERATOR_VERSION, "seed": s.seed, "num_scenes": s.num_scenes,
-                        "min_rooms": s.min_rooms, "max_rooms": s.max_rooms, "episodes_per_scene": s.episodes_per_scene}}
+                        "min_rooms": s.min_rooms, "max_rooms": s.max_rooms, "private_rooms": s.private_rooms,
+                        "episodes_per_scene": s.episodes_per_scene}}
     return ObjectNavSet(episodes, goals, cats, dict(cats), extra)

@@ -5,9 +5,11 @@ constrained growth: rooms get target areas, seed cells are spread over the house
 as a rectangle, leftovers fill L-shapes and go to the neighbour with the most contact, bad layouts
 are resampled. Doors follow procthor/generation/doors.py in spirit: a spanning tree over the
 adjacency graph guarantees every room is reachable, and its edge costs prefer public-public links
-(living room, hallway, kitchen, dining room), then private-public ones. They are preferences, not
-ProcTHOR's rule that private rooms hang off a public neighbour: a bathroom or bedroom can end up
-between two other rooms (house 0 of seed 0 reaches its living room through the bathroom).
+(living room, hallway, kitchen, dining room), then private-public ones. By default they are
+preferences, not ProcTHOR's rule that private rooms hang off a public neighbour: a bathroom or
+bedroom can end up between two other rooms (house 0 of seed 0 reaches its living room through the
+bathroom). ``private_leaves=True`` applies the rule: the tree spans the public rooms alone and each
+private room gets one door, to a public neighbour (plans where that is impossible are resampled).
 """
 
 from __future__ import annotations
@@ -133,7 +135,7 @@ def shared_runs(grid: np.ndarray, a: int, b: int) -> list[tuple[tuple[float, flo
     return runs
 
 
-def _doors(grid, types, rng):
+def _doors(grid, types, rng, private_leaves: bool = False):
     n = len(types)
     runs = {}
     for a in range(n):
@@ -147,11 +149,13 @@ def _doors(grid, types, rng):
         return (1.0 if pa and pb else 1.5 if pa or pb else 4.0) + rng.random()
 
     start = types.index("hallway") if "hallway" in types else 0
+    # With private_leaves the tree spans the public rooms only; private rooms are attached after.
+    spanned = {i for i in range(n) if types[i] in PUBLIC} if private_leaves else set(range(n))
     inside, edges = {start}, []
-    while len(inside) < n:
+    while len(inside) < len(spanned):
         best = None
         for (a, b) in sorted(runs):
-            if (a in inside) != (b in inside):
+            if a in spanned and b in spanned and (a in inside) != (b in inside):
                 c = cost(a, b)
                 if best is None or c < best[0]:
                     best = (c, a, b)
@@ -159,6 +163,11 @@ def _doors(grid, types, rng):
             return None  # the adjacency graph is not connected: resample the plan
         edges.append((best[1], best[2]))
         inside |= {best[1], best[2]}
+    for p in sorted(set(range(n)) - spanned):  # each private room: one door, to a public neighbour
+        links = [(a, b) for (a, b) in sorted(runs) if p in (a, b) and (b if a == p else a) in spanned]
+        if not links:
+            return None
+        edges.append(links[int(rng.integers(len(links)))])
     for (a, b) in sorted(runs):  # extra openings between public rooms, as in open-plan flats
         if (a, b) not in edges and types[a] in PUBLIC and types[b] in PUBLIC and rng.random() < 0.5:
             edges.append((a, b))
@@ -172,8 +181,12 @@ def _doors(grid, types, rng):
     return doors
 
 
-def generate_floorplan(rng: np.random.Generator, min_rooms: int, max_rooms: int, attempts: int = 200) -> FloorPlan:
-    """A connected floor plan with ``min_rooms`` to ``max_rooms`` rooms, rooms at least 3 m wide (bathrooms and hallways 2 m)."""
+def generate_floorplan(rng: np.random.Generator, min_rooms: int, max_rooms: int, attempts: int = 200,
+                       private_leaves: bool = False) -> FloorPlan:
+    """A connected floor plan with ``min_rooms`` to ``max_rooms`` rooms, rooms at least 3 m wide (bathrooms and hallways 2 m).
+
+    private_leaves: every private room (bedroom, bathroom, office) has one door, to a public room.
+    """
     n = int(rng.integers(min_rooms, max_rooms + 1))
     for _ in range(attempts):
         types = _room_types(n, rng)
@@ -213,7 +226,7 @@ def generate_floorplan(rng: np.random.Generator, min_rooms: int, max_rooms: int,
         sides_ok = all(min(rects[i][1] - rects[i][0], rects[i][3] - rects[i][2]) >= MIN_SIDE_CELLS.get(types[i], 3) for i in range(n))
         if np.any(areas < 4) or not sides_ok or np.any(grid[inside] < 0):
             continue
-        doors = _doors(grid, types, rng)
+        doors = _doors(grid, types, rng, private_leaves)
         if doors is None:
             continue
         return FloorPlan(grid.astype(np.int16), types, doors)

@@ -150,10 +150,10 @@ def _walls(grid: np.ndarray, rooms: list[Room], doors: list[dict], height: float
     return walls
 
 
-def generate_house(seed: int, index: int, min_rooms: int = 3, max_rooms: int = 10) -> House:
+def generate_house(seed: int, index: int, min_rooms: int = 3, max_rooms: int = 10, private_leaves: bool = False) -> House:
     """House ``index`` of the seeded set ``seed``: same arguments, same house, in any process."""
     rng = house_rng(seed, index)
-    return house_from_plan(generate_floorplan(rng, min_rooms, max_rooms), rng, seed, index)
+    return house_from_plan(generate_floorplan(rng, min_rooms, max_rooms, private_leaves=private_leaves), rng, seed, index)
 
 
 def house_from_plan(plan: FloorPlan, rng: np.random.Generator, seed: int = 0, index: int = 0, furnished: bool = True,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -32,6 +32,11 @@ class ProceduralSettings(BaseModel):
     episodes_per_scene: int = Field(10, ge=1, description="episodes generated per house (10 x 10 = the paper's first-100 protocol)")
     min_rooms: int = Field(3, ge=2, le=12, description="fewest rooms per house")
     max_rooms: int = Field(10, ge=2, le=12, description="most rooms per house")
+    private_rooms: Literal["any", "leaf"] = Field(
+        "any", description="'leaf': every bedroom, bathroom and office has one door, to a public room, as ProcTHOR builds "
+        "them; 'any': the door tree only prefers that, so a private room can lie between two others (the default, for "
+        "the measured reference numbers)"
+    )
     goal_categories: tuple[str, ...] = Field(
         DEFAULT_GOALS, description="categories episodes may ask for (snake_case world categories); absent ones are skipped per house"
     )

@@ -78,6 +78,10 @@ class ProceduralWorld(World):
         """The loaded house of ``scene_id`` (a JSON spec beside the episode file, or regenerated from its seed)."""
         if scene_id not in self._scenes:
             s = self.settings
+            if s.episodes_file and self._set is None:
+                self.episode_set()  # the file's generator record decides how its houses are regenerated
+                if scene_id in self._scenes:
+                    return self._scenes[scene_id]
             house = None
             if s.episodes_file:
                 spec = Path(s.episodes_file).parent / "scenes" / Path(scene_id).name
@@ -88,7 +92,8 @@ class ProceduralWorld(World):
                 if m is None:
                     raise ValueError(f"scene '{scene_id}' is not a procedural house (expected .../seed<N>/house<K>.house.json)")
                 gen = (self._set.extra.get("aecnav", {}) if self._set else {}) or {}
-                house = generate_house(int(m.group(1)), int(m.group(2)), gen.get("min_rooms", s.min_rooms), gen.get("max_rooms", s.max_rooms))
+                house = generate_house(int(m.group(1)), int(m.group(2)), gen.get("min_rooms", s.min_rooms), gen.get("max_rooms", s.max_rooms),
+                                       gen.get("private_rooms", s.private_rooms) == "leaf")
             self._scenes[scene_id] = Scene(house, scene_id, s.nav_cell_m, s.agent_radius, s.agent_height, s.camera_height,
                                            s.viewpoint_radius, s.render_threads, s.adaptive_rays)
         return self._scenes[scene_id]
