@@ -21,6 +21,7 @@ import numpy as np
 from scipy.stats import spearmanr
 
 from aecnav_cli.config import load_config
+from aecnav_cli.errors import AecnavError
 
 MIN_CANDIDATES = 3
 
@@ -98,4 +99,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except AecnavError as exc:  # a bad config or override: one line, no traceback
+        raise SystemExit(f"error: {exc}") from None

@@ -32,6 +32,7 @@ import numpy as np
 
 from aecnav_cli.bench.stats import paired_bootstrap
 from aecnav_cli.config import load_config
+from aecnav_cli.errors import AecnavError
 
 VARIANTS = {
     "geometric": (["nav.explore.use_semantic=false"], False),
@@ -65,8 +66,6 @@ def _run_chunk(task: tuple) -> list[dict]:
     cfg = load_config(config, overrides)
     with EpisodeRunner(cfg) as runner:
         if true_s:
-            if not hasattr(runner.world, "geodesic_to_goal"):
-                raise SystemExit(f"error: sim {cfg.sim.type!r} has no geodesic_to_goal; use the procedural sim")
             runner.agent.explorer = _true_semantic_explorer(cfg.nav, runner.world)
         by_id = {e.episode_id: e for e in runner.episodes()}
         budget = int(cfg.nav.control.max_steps)
@@ -112,6 +111,9 @@ def main() -> None:
 
     with EpisodeRunner(cfg) as runner:
         ids = [e.episode_id for e in runner.episodes()]
+        if any(VARIANTS[name][1] for name in chosen) and not hasattr(runner.world, "geodesic_to_goal"):
+            raise SystemExit(f"error: sim {cfg.sim.type!r} has no geodesic_to_goal, which the 'true S' variants need; "
+                             "use the procedural sim or leave those variants out with --variants")
     n_chunks = max(1, args.workers) * 2
     chunks = [ids[k::n_chunks] for k in range(n_chunks)]
     tasks, owners = [], []
@@ -148,4 +150,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except AecnavError as exc:  # a bad config or override: one line, no traceback
+        raise SystemExit(f"error: {exc}") from None
