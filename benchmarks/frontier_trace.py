@@ -26,8 +26,9 @@ from aecnav_cli.errors import AecnavError
 MIN_CANDIDATES = 3
 
 
-def _recording_explorer(nav, world, rows: list):
-    """An Explorer that appends (S, G, C, true distance) of every scored candidate set to ``rows``."""
+def _recording_explorer(nav, world, maps, rows: list):
+    """An Explorer that appends (S, G, C, true distance) of every scored candidate set to ``rows``;
+    ``maps``: the agent's maps (one object for the whole run), to place the target cells."""
     from aecnav_cli.nav.explore import Explorer
 
     class RecordingExplorer(Explorer):
@@ -35,13 +36,8 @@ def _recording_explorer(nav, world, rows: list):
             super()._score(cands)
             if len(cands) < MIN_CANDIDATES:
                 return
-            maps = self._maps
             d = [world.geodesic_to_goal(maps.cell_to_world(f.target_cell)) for f in cands]
             rows.append(np.array([[f.semantic, f.info_gain, f.cost_m, x] for f, x in zip(cands, d)]))
-
-        def _best(self, maps, agent_xy, blocked):
-            self._maps = maps
-            return super()._best(maps, agent_xy, blocked)
 
     return RecordingExplorer(nav.explore, nav.map)
 
@@ -83,7 +79,7 @@ def main() -> None:
     with EpisodeRunner(cfg) as runner:
         if not hasattr(runner.world, "geodesic_to_goal"):
             raise SystemExit(f"error: sim {cfg.sim.type!r} has no geodesic_to_goal; use the procedural sim")
-        runner.agent.explorer = _recording_explorer(cfg.nav, runner.world, rows)
+        runner.agent.explorer = _recording_explorer(cfg.nav, runner.world, runner.agent.maps, rows)
         for spec in runner.episodes():
             r = runner.run(spec)
             if r.get("error"):

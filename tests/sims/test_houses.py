@@ -80,22 +80,28 @@ def test_house_spec_json_round_trip_and_ply_export(tmp_path, houses):
         House.from_dict({"format": "other"})
 
 
+def _doors_connect_every_room(house) -> bool:
+    """Union-find over the doors: True when every room reaches every other."""
+    parent = list(range(len(house.rooms)))
+
+    def find(i):
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    for d in house.doors:
+        parent[find(d["a"])] = find(d["b"])
+    return len({find(i) for i in range(len(house.rooms))}) == 1
+
+
 def test_houses_have_3_to_10_rooms_doors_that_connect_them_and_real_wall_heights(houses):
     for h in houses:
         assert 3 <= len(h.rooms) <= 10
         assert 2.5 <= h.wall_height <= 3.0
         assert max(h.size_m) <= 25
-        parent = list(range(len(h.rooms)))
-
-        def find(i):
-            while parent[i] != i:
-                i = parent[i]
-            return i
-
         for d in h.doors:
-            parent[find(d["a"])] = find(d["b"])
             assert 0.9 <= math.dist(d["p0"], d["p1"]) <= 1.0 + 1e-9
-        assert len({find(i) for i in range(len(h.rooms))}) == 1
+        assert _doors_connect_every_room(h)
         for r in h.rooms:
             assert np.sum(h.grid == r.id) >= 4
 
@@ -115,16 +121,7 @@ def test_private_leaves_gives_each_private_room_one_door_to_a_public_room():
                 assert doors[r.id] == 1, (i, r.type)
                 d = next(d for d in h.doors if r.id in (d["a"], d["b"]))
                 assert h.rooms[d["b"] if d["a"] == r.id else d["a"]].type in PUBLIC
-        parent = list(range(len(h.rooms)))
-
-        def find(k):
-            while parent[k] != k:
-                k = parent[k]
-            return k
-
-        for d in h.doors:
-            parent[find(d["a"])] = find(d["b"])
-        assert len({find(k) for k in range(len(h.rooms))}) == 1
+        assert _doors_connect_every_room(h)
 
 
 def test_by_default_a_private_room_can_lie_between_two_rooms(houses):
