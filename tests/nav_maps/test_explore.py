@@ -277,3 +277,17 @@ def test_information_gain_with_shared_viewpoints_counts_what_casting_each_one_co
     got = FK.path_gains_fast(explored, obstacles, vps, offsets, *args, np.zeros((n, n), np.int32), 1)
     assert got.tolist() == _reference_gains(explored, obstacles, vps, offsets, *args)
     assert got[2] == 0 and got.max() > 0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_interior_search_finds_the_same_paths_as_the_bordered_one(seed):
+    rng = np.random.default_rng(seed)
+    n = 90
+    passable = rng.random((n, n)) < rng.uniform(0.55, 0.9)
+    passable[0, :] = passable[-1, :] = passable[:, 0] = passable[:, -1] = False  # a crop's unknown margin
+    rr, cc = np.nonzero(passable)
+    r, c = int(rr[len(rr) // 2]), int(cc[len(rr) // 2])
+    dist, parent = K.shortest_paths(passable, r, c)  # takes the interior search
+    ref_dist, ref_parent = K._shortest_paths_any(passable, r, c)
+    assert (dist == ref_dist).all() and (parent == ref_parent).all()
+    assert (dist > 0).sum() > 100  # the search went somewhere
