@@ -195,6 +195,7 @@ def paths_and_viewpoints(parent, dist, targets, explored, cell_m, stride_m, tang
     return paths, path_off, vps, vp_off, cost
 
 
+@nb.njit(cache=True, nogil=True)
 def path_gains_fast(explored, obstacles, viewpoints, offsets, half_fov_rad, step_rad, range_cells, stamp, stamp_id0):
     """G(f) (paper Eq. 9) for many frontiers in one call: distinct currently-unknown cells seen by fan
     rays from every viewpoint of each frontier's path.
@@ -203,85 +204,41 @@ def path_gains_fast(explored, obstacles, viewpoints, offsets, half_fov_rad, step
     cells, frontier i owning ``viewpoints[offsets[i]:offsets[i + 1]]``; rays every ``step_rad`` over
     [-half_fov, +half_fov] out to ``range_cells``, sampled every half cell, pass free and unknown
     cells and stop at a known obstacle. stamp: (H, W) int32 scratch; frontier i counts a cell once
-    under stamp id ``stamp_id0 + i`` (fresh ids, so no clearing). Returns (F,) int64.
-
-    Paths to different frontiers share their first stretch (they are branches of one shortest-path
-    tree from the agent), and so do the viewpoints placed along it: each distinct viewpoint is cast
-    once (`_viewpoint_cells`) and each frontier counts the union of its viewpoints' cells
-    (`_union_counts`). The count is the same as casting every viewpoint of every frontier.
+    under stamp id ``stamp_id0 + i`` (fresh ids, so no clearing). Each cell a ray passes is read
+    once: the half-cell samples fall twice in most cells, and the second read could change nothing.
+    Returns (F,) int64.
     """
-    viewpoints = np.ascontiguousarray(viewpoints, np.float64)
-    offsets = np.ascontiguousarray(offsets, np.int64)
-    if len(viewpoints) == 0:
-        return np.zeros(len(offsets) - 1, np.int64)
-    unique, inverse = np.unique(viewpoints, axis=0, return_inverse=True)
-    cells, cell_off = _viewpoint_cells(explored, obstacles, np.ascontiguousarray(unique), half_fov_rad, step_rad, range_cells)
-    return _union_counts(cells, cell_off, np.ascontiguousarray(inverse.reshape(-1), np.int64), offsets, stamp, stamp_id0)
-
-
-@nb.njit(cache=True, nogil=True)
-def _viewpoint_cells(explored, obstacles, viewpoints, half_fov_rad, step_rad, range_cells):
-    """The currently-unknown cells the fan rays of each viewpoint pass, as flat indices (a cell may
-    repeat where rays overlap): viewpoint i owns ``cells[off[i]:off[i + 1]]``. Each cell a ray passes
-    is read once: the half-cell samples fall twice in most cells, and the second read could change
-    nothing."""
     h, w = explored.shape
     n_rays = int(math.floor(2.0 * half_fov_rad / step_rad + 1e-6)) + 1
     start = -0.5 * (n_rays - 1) * step_rad
     n_steps = int(range_cells * 2.0) + 1
-    n_v = viewpoints.shape[0]
-    off = np.zeros(n_v + 1, np.int64)
-    cells = np.empty(max(1024, 4 * n_v * n_rays), np.int32)
-    m = 0
-    for v in range(n_v):
-        r0 = viewpoints[v, 0] + 0.5
-        c0 = viewpoints[v, 1] + 0.5
-        for k in range(n_rays):
-            a = viewpoints[v, 2] + start + k * step_rad
-            dr = math.sin(a)
-            dc = math.cos(a)
-            last_r, last_c = -1, -1
-            for s in range(1, n_steps):
-                t = 0.5 * s
-                r = int(math.floor(r0 + t * dr))
-                c = int(math.floor(c0 + t * dc))
-                if r == last_r and c == last_c:
-                    continue
-                last_r, last_c = r, c
-                if r < 0 or r >= h or c < 0 or c >= w:
-                    break
-                if obstacles[r, c]:
-                    break
-                if not explored[r, c]:
-                    if m == cells.shape[0]:
-                        grown = np.empty(2 * m, np.int32)
-                        grown[:m] = cells
-                        cells = grown
-                    cells[m] = r * w + c
-                    m += 1
-        off[v + 1] = m
-    return cells[:m], off
-
-
-@nb.njit(cache=True, nogil=True)
-def _union_counts(cells, cell_off, vp_of, offsets, stamp, stamp_id0):
-    """(F,) int64: for frontier f, the distinct cells of the viewpoints ``vp_of[offsets[f]:offsets[f + 1]]``
-    (rows of `_viewpoint_cells`), counted under stamp id ``stamp_id0 + f``."""
-    w = stamp.shape[1]
     n_f = offsets.shape[0] - 1
     out = np.zeros(n_f, np.int64)
     for f in range(n_f):
         sid = stamp_id0 + f
         count = 0
-        for j in range(offsets[f], offsets[f + 1]):
-            v = vp_of[j]
-            for i in range(cell_off[v], cell_off[v + 1]):
-                x = cells[i]
-                r = x // w
-                c = x - r * w
-                if stamp[r, c] != sid:
-                    stamp[r, c] = sid
-                    count += 1
+        for v in range(offsets[f], offsets[f + 1]):
+            r0 = viewpoints[v, 0] + 0.5
+            c0 = viewpoints[v, 1] + 0.5
+            for k in range(n_rays):
+                a = viewpoints[v, 2] + start + k * step_rad
+                dr = math.sin(a)
+                dc = math.cos(a)
+                last_r, last_c = -1, -1
+                for s in range(1, n_steps):
+                    t = 0.5 * s
+                    r = int(math.floor(r0 + t * dr))
+                    c = int(math.floor(c0 + t * dc))
+                    if r == last_r and c == last_c:
+                        continue
+                    last_r, last_c = r, c
+                    if r < 0 or r >= h or c < 0 or c >= w:
+                        break
+                    if obstacles[r, c]:
+                        break
+                    if not explored[r, c] and stamp[r, c] != sid:
+                        stamp[r, c] = sid
+                        count += 1
         out[f] = count
     return out
 

@@ -237,48 +237,6 @@ def test_a_target_the_agent_never_gets_closer_to_is_given_up():
     assert len(ex.blacklist) == 1
 
 
-def _reference_gains(explored, obstacles, viewpoints, offsets, half_fov_rad, step_rad, range_cells):
-    """G cast the direct way: every viewpoint of every frontier, its cells stamped per frontier (the
-    kernel that shared viewpoints replaced)."""
-    import math
-
-    h, w = explored.shape
-    n_rays = int(math.floor(2.0 * half_fov_rad / step_rad + 1e-6)) + 1
-    start = -0.5 * (n_rays - 1) * step_rad
-    out = []
-    for f in range(len(offsets) - 1):
-        seen = set()
-        for r0, c0, heading in viewpoints[offsets[f]:offsets[f + 1]]:
-            for k in range(n_rays):
-                a = heading + start + k * step_rad
-                dr, dc = math.sin(a), math.cos(a)
-                for s in range(1, int(range_cells * 2.0) + 1):
-                    r, c = int(math.floor(r0 + 0.5 + 0.5 * s * dr)), int(math.floor(c0 + 0.5 + 0.5 * s * dc))
-                    if r < 0 or r >= h or c < 0 or c >= w or obstacles[r, c]:
-                        break
-                    if not explored[r, c]:
-                        seen.add((r, c))
-        out.append(len(seen))
-    return out
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_information_gain_with_shared_viewpoints_counts_what_casting_each_one_counts(seed):
-    import math
-
-    rng = np.random.default_rng(seed)
-    n = 80
-    explored = rng.random((n, n)) < rng.uniform(0.3, 0.9)
-    obstacles = rng.random((n, n)) < 0.03
-    vps = np.column_stack([rng.integers(0, n, 20), rng.integers(0, n, 20), rng.uniform(-math.pi, math.pi, 20)]).astype(float)
-    vps = np.concatenate([vps, vps[:10], vps[5:15]])  # frontiers whose paths share viewpoints
-    offsets = np.array([0, 12, 20, 20, 30, 40])  # one frontier without viewpoints
-    args = (math.radians(79.0) / 2.0, math.radians(5.0), 20.0)
-    got = FK.path_gains_fast(explored, obstacles, vps, offsets, *args, np.zeros((n, n), np.int32), 1)
-    assert got.tolist() == _reference_gains(explored, obstacles, vps, offsets, *args)
-    assert got[2] == 0 and got.max() > 0
-
-
 @pytest.mark.parametrize("seed", range(4))
 def test_the_interior_search_finds_the_same_paths_as_the_bordered_one(seed):
     rng = np.random.default_rng(seed)
