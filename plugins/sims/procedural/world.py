@@ -34,13 +34,14 @@ from typing import Any
 import numpy as np
 
 from aecnav_cli.datasets import ObjectNavSet, goals_key, read_objectnav, write_objectnav
-from aecnav_cli.errors import ConfigError
+from aecnav_cli.errors import AecnavError, ConfigError
 from aecnav_cli.kinds import Action, CameraIntrinsics, Command, EpisodeSpec, Observation, Truth, VelocityCommand, World
+from aecnav_plugins.sims.procedural import setcache
 from aecnav_plugins.sims.procedural.episodegen import GeneratorRecord, build_set, generator_record
+from aecnav_plugins.sims.procedural.framecache import FrameCache
 from aecnav_plugins.sims.procedural.house import House, generate_house
 from aecnav_plugins.sims.procedural.scene import Scene, scene_id_for
 from aecnav_plugins.sims.procedural.settings import ProceduralSettings
-from aecnav_plugins.sims.procedural.framecache import FrameCache
 
 _SCENE_RE = re.compile(r"seed(-?\d+)(?:-(hm3d))?/house(\d+)\.house\.json$")
 VELOCITY_SUBSTEP_S = 0.05
@@ -75,6 +76,7 @@ class ProceduralWorld(World):
         self.camera = CameraIntrinsics.from_hfov(s.width, s.height, s.hfov_deg, s.depth_min, s.depth_max)
         self._scenes: dict[str, Scene] = {}
         self._set: ObjectNavSet | None = None
+        self._source: Path | None | bool = False  # False: not looked up yet (`_set_source`)
         self._generator: GeneratorRecord | None = None
         self._ep: dict[str, Any] | None = None
         self.frame_cache = FrameCache(int(s.frame_cache_mb * 2**20))
@@ -85,13 +87,14 @@ class ProceduralWorld(World):
         """The loaded house of ``scene_id`` (a JSON spec beside the episode file, or regenerated from its seed)."""
         if scene_id not in self._scenes:
             s = self.settings
-            if s.episodes_file and self._set is None:
+            source = self._set_source()
+            if source is not None and self._set is None:
                 self.episode_set()  # the file's generator record decides how its houses are regenerated
                 if scene_id in self._scenes:
                     return self._scenes[scene_id]
             house = None
-            if s.episodes_file:
-                spec = Path(s.episodes_file).parent / "scenes" / Path(scene_id).name
+            if source is not None:
+                spec = source.parent / "scenes" / Path(scene_id).name
                 if spec.is_file():
                     house = House.load(spec)
             if house is None:
@@ -106,20 +109,30 @@ class ProceduralWorld(World):
                                            s.viewpoint_radius, s.render_threads, s.adaptive_rays)
         return self._scenes[scene_id]
 
+    def _set_source(self) -> Path | None:
+        """The file the set is read from: ``episodes_file``, or the set cache's copy (`setcache`), or
+        None (generate)."""
+        if self._source is False:
+            s = self.settings
+            self._source = Path(s.episodes_file) if s.episodes_file else setcache.cached_set_file(s)
+        return self._source
+
     def episode_set(self) -> ObjectNavSet:
-        """The configured set: read from ``episodes_file``, or generated from ``seed`` (cached)."""
+        """The configured set: read from ``episodes_file``, or generated from ``seed`` (kept in memory,
+        and on disk by `setcache`, which later runs read instead of generating)."""
         if self._set is None:
             s = self.settings
-            if s.episodes_file:
-                data = read_objectnav(s.episodes_file)
-                self._generator = generator_record(data, s.episodes_file)  # checked before any house is built from it
-                self._set = data
-                for key, goals in self._set.goals_by_category.items():
-                    for e in self._set.episodes:
-                        if goals_key(e.scene_id, e.object_category) == key:
-                            self.scene(e.scene_id).set_goals(e.object_category, goals)
-                            break
-            else:
+            source = self._set_source()
+            if source is not None and not s.episodes_file:
+                try:
+                    self._read_set(source)
+                    self._set = setcache.exact_starts(self._set, source)
+                except (AecnavError, OSError, ValueError, KeyError, TypeError):  # unreadable (a disk error, a hand edit): generate anew
+                    self._set, self._generator, self._scenes, self._source = None, None, {}, None
+                    setcache.discard(source)
+            if source is not None and s.episodes_file:
+                self._read_set(source)
+            if self._set is None:
                 scenes = [self.scene(scene_id_for(s.seed, i, s.layout)) for i in range(s.num_scenes)]
                 self._set = build_set(scenes, s)
                 if not self._set.episodes:
@@ -130,7 +143,18 @@ class ProceduralWorld(World):
                            else f"no start qualifies for {present} in its {s.num_scenes}")
                     raise ConfigError(f"sim.goal_categories: {why} house(s) of set {s.seed}; add categories, raise "
                                       "sim.num_scenes, or relax sim.start_geodesic_min / sim.goal_outside_start_room")
+                setcache.store(self)
         return self._set
+
+    def _read_set(self, path: Path) -> None:
+        data = read_objectnav(path)
+        self._generator = generator_record(data, path)  # checked before any house is built from it
+        self._set = data
+        for key, goals in self._set.goals_by_category.items():
+            for e in self._set.episodes:
+                if goals_key(e.scene_id, e.object_category) == key:
+                    self.scene(e.scene_id).set_goals(e.object_category, goals)
+                    break
 
     def episodes(self) -> list[EpisodeSpec]:
         return list(self.episode_set().episodes)
