@@ -1,7 +1,8 @@
 """Shortest paths from the agent on the navigable map, shared by the explorer and the controller.
 
 Both plan from the same cell on the same grid in one step; `paths_from` computes the shortest-path
-field once per map version, start cell and overlay, and hands the same result to the second caller.
+field once per start cell and overlay while no explored or obstacle cell changes, and hands the same
+result to the second caller and to the next step (a turn in place that revealed nothing).
 """
 
 from __future__ import annotations
@@ -69,7 +70,8 @@ def paths_from(maps, agent_xy: np.ndarray, blocked: np.ndarray | None = None) ->
     """Shortest paths on ``maps.navigable & ~blocked`` over the known crop from the agent's cell.
 
     agent_xy: (2,) world metres; blocked: optional (N, N) bool overlay. Returns None when no
-    navigable cell lies within START_SEARCH_M of the agent. Cached on ``maps`` per map version.
+    navigable cell lies within START_SEARCH_M of the agent. Cached on ``maps`` per start cell, crop and
+    overlay until a map version changes an explored or obstacle cell (`TopDownMaps.touch`).
     """
     r0, r1, c0, c1 = known_crop(maps)
     if maps.frames == 0 or r0 >= r1 or c0 >= c1:
@@ -86,7 +88,7 @@ def paths_from(maps, agent_xy: np.ndarray, blocked: np.ndarray | None = None) ->
     start = nearest_true(nav, agent_rc, int(round(START_SEARCH_M / maps.cfg.cell_size)))
     if start is None:
         return None
-    key = (maps.version, (r0, r1, c0, c1), int(start[0]), int(start[1]), blocked_key)
+    key = ((r0, r1, c0, c1), int(start[0]), int(start[1]), blocked_key)  # touch() drops the cache on a change
     cached = getattr(maps, "_paths_cache", None)
     if cached is not None and cached[0] == key:
         return cached[1]

@@ -14,7 +14,9 @@ Rules the paper leaves open, each with a setting that turns it off: unknown pock
 (``drop_zero_gain``); the choice is sticky (``switch_margin``, ``switch_calls``); a target the
 agent stands on is blacklisted (``blacklist_reached``); targets that never get closer are given
 up (``patience_calls``). The per-frontier work is compiled (`_frontier_detect`, `_frontier_kernels`); G and the value
-map's spread are reused between calls where the maps did not change (`_explore_cache`).
+map's spread are reused between calls where the maps did not change (`_explore_cache`), and after a
+frame that changed no explored or obstacle cell from the same start cell, the frontiers, paths and
+viewpoints of the last call are reused whole (only S and the choice are recomputed).
 All work is done on the bounding box of known cells."""
 
 from __future__ import annotations
@@ -150,9 +152,10 @@ class Explorer:
         self._pursuits: list[list] = []  # [target_cell, best cost_m so far, calls without progress]
         self._challenges = 0
         self.value_spread = 0.0
+        """Spread of the value map over its seen cells at the last call (the floor of S~'s range)."""
         self._gain_cache.reset()
         self._spread.reset()
-        """Spread of the value map over its seen cells at the last call (the floor of S~'s range)."""
+        self._geometry = None  # (path field, blacklist, crop origin, frontier geometry) of the last call
         self._stamp_id = 0
         self._stamp.fill(0)
 
@@ -187,41 +190,20 @@ class Explorer:
             return None
         r0, r1, c0, c1 = known_crop(maps)
         expl = maps.explored[r0:r1, c0:c1]
-        obst = maps.obstacles[r0:r1, c0:c1]
-        dist, parent = field.dist, field.parent
-
-        # Frontier cells: explored, not an obstacle, 4-adjacent to an unknown cell (of a big pocket),
-        # in one compiled pass; pockets are flooded only as far as deciding "big" takes.
-        cand_r, cand_c = FD.frontier_candidates(expl, obst)
-        seg_cells, seg_off, self._mark_next = FD.frontier_segments(
-            expl, cand_r, cand_c, cfg.min_pocket_area / cs**2, cfg.min_frontier_cells,
-            self._mark[r0:r1, c0:c1], self._mark_base(), self._index[r0:r1, c0:c1])
-        if len(seg_off) < 2:
-            self.current = None
-            return None
-        max_r = cfg.segment_radius / cs
-        whole = FD.segments_within(seg_cells, seg_off, max_r)
-        if whole.all():
-            cells, offsets = seg_cells, seg_off
+        blacklist_key = np.asarray(self.blacklist, np.int64).tobytes()
+        memo = self._geometry
+        if memo is not None and memo[0] is field and memo[1] == blacklist_key and memo[2] == (r0, c0):
+            # the same path field (no explored or obstacle cell changed, same start): the same frontiers,
+            # targets, paths and viewpoints as the last call; only S and the choice are new
+            cells, offsets, targets, idx, paths, p_off, vps, v_off, costs = memo[3]
         else:
-            pieces = []
-            for k in range(len(seg_off) - 1):
-                seg = seg_cells[seg_off[k]:seg_off[k + 1]]
-                pieces += [seg] if whole[k] else split_segment(seg, max_r)
-            cells = np.concatenate(pieces).astype(np.int64)
-            offsets = np.cumsum([0] + [len(p) for p in pieces]).astype(np.int64)
-        targets, ok = FK.segment_targets(cells, offsets, dist, int(round(NEAR_TARGET_M / cs)))
-        if self.blacklist:
-            tg = (targets + (r0, c0))[:, None, :] - np.asarray(self.blacklist)[None, :, :]
-            ok &= ~(np.hypot(tg[..., 0], tg[..., 1]) * cs < BLACKLIST_RADIUS_M).any(axis=1)
-        idx = np.flatnonzero(ok)
-        if idx.size == 0:
-            self.current = None
-            return None
-        paths, p_off, vps, v_off, costs = FK.paths_and_viewpoints(
-            parent, dist, targets[idx], expl, cs, cfg.viewpoint_stride, TANGENT_HALF_M, int(round(END_LOOK_RADIUS_M / cs)))
-        vps += (r0, c0, 0.0)
-        paths += np.array([r0, c0], np.int32)
+            self._geometry = None
+            geometry = self._frontier_geometry(maps, field, expl, (r0, r1, c0, c1))
+            if geometry is None:
+                self.current = None
+                return None
+            self._geometry = (field, blacklist_key, (r0, c0), geometry)
+            cells, offsets, targets, idx, paths, p_off, vps, v_off, costs = geometry
 
         gains = self._gain_cache.gains(maps, vps, v_off, cfg, cs, self._stamp, self._next_stamp)
         tg_g = targets[idx] + (r0, c0)
@@ -247,6 +229,50 @@ class Explorer:
         chosen = self._patience(cands, chosen)
         self.current = chosen
         return chosen
+
+    def _frontier_geometry(self, maps: TopDownMaps, field, expl: np.ndarray, crop: tuple[int, int, int, int]):
+        """Frontier segments, their targets, paths, viewpoints and path costs on the crop (crop cells),
+        or None when no frontier is reachable: ``(cells, offsets, targets, idx, paths, p_off, vps, v_off,
+        costs)`` with ``idx`` the segments kept (reachable, not blacklisted); paths and vps global."""
+        cfg, cs = self.cfg, self.map_cfg.cell_size
+        r0, r1, c0, c1 = crop
+        obst = maps.obstacles[r0:r1, c0:c1]
+        dist, parent = field.dist, field.parent
+
+        # Frontier cells: explored, not an obstacle, 4-adjacent to an unknown cell (of a big pocket),
+        # in one compiled pass; pockets are flooded only as far as deciding "big" takes.
+        cand_r, cand_c = FD.frontier_candidates(expl, obst)
+        seg_cells, seg_off, self._mark_next = FD.frontier_segments(
+            expl, cand_r, cand_c, cfg.min_pocket_area / cs**2, cfg.min_frontier_cells,
+            self._mark[r0:r1, c0:c1], self._mark_base(), self._index[r0:r1, c0:c1])
+        if len(seg_off) < 2:
+            return None
+        max_r = cfg.segment_radius / cs
+        whole = FD.segments_within(seg_cells, seg_off, max_r)
+        if whole.all():
+            cells, offsets = seg_cells, seg_off
+        else:
+            pieces = []
+            for k in range(len(seg_off) - 1):
+                seg = seg_cells[seg_off[k]:seg_off[k + 1]]
+                pieces += [seg] if whole[k] else split_segment(seg, max_r)
+            cells = np.concatenate(pieces).astype(np.int64)
+            offsets = np.cumsum([0] + [len(p) for p in pieces]).astype(np.int64)
+        targets, ok = FK.segment_targets(cells, offsets, dist, int(round(NEAR_TARGET_M / cs)))
+        if self.blacklist:
+            tg = (targets + (r0, c0))[:, None, :] - np.asarray(self.blacklist)[None, :, :]
+            ok &= ~(np.hypot(tg[..., 0], tg[..., 1]) * cs < BLACKLIST_RADIUS_M).any(axis=1)
+        idx = np.flatnonzero(ok)
+        if idx.size == 0:
+            return None
+        paths, p_off, vps, v_off, costs = FK.paths_and_viewpoints(
+            parent, dist, targets[idx], expl, cs, cfg.viewpoint_stride, TANGENT_HALF_M, int(round(END_LOOK_RADIUS_M / cs)))
+        vps += (r0, c0, 0.0)
+        paths += np.array([r0, c0], np.int32)
+        out = (cells, offsets, targets, idx, paths, p_off, vps, v_off, costs)
+        for arr in out:
+            arr.flags.writeable = False  # kept for the next call: the frontiers get views of them
+        return out
 
     # ---------------------------------------------------------------------------------------
     def _score(self, cands: list[Frontier]) -> None:

@@ -135,9 +135,12 @@ class TopDownMaps:
         """Declare the maps changed (integrate does it; call it after editing the arrays by hand):
         cached shortest paths are recomputed. changed: the box of the cells whose explored or
         obstacle state changed ((r0, r1, c0, c1), () for none); value_changed: the same for the
-        value and confidence maps; None, the default, says anything may have."""
+        value and confidence maps; None, the default, says anything may have. The shortest paths
+        from the agent are recomputed after any change of explored or obstacle cells (changed not
+        ``()``); a frame that changed none keeps them (navigable follows from those two)."""
         self.version = getattr(self, "version", 0) + 1
-        self._paths_cache = None
+        if changed != ():
+            self._paths_cache = None
         self.change_log.append((self.version, changed))
         del self.change_log[:-CHANGE_LOG_LENGTH]
         self.value_log.append((self.version, value_changed))

@@ -118,3 +118,37 @@ def test_the_value_spread_from_tiles_equals_the_whole_map_spread_frame_after_fra
     maps.value[seen] = 0.25  # a hand edit, declared: every tile is read again
     maps.touch()
     assert ex._spread.spread(maps) == 0.0
+
+
+def test_a_frame_that_changed_no_cell_reuses_the_paths_and_frontiers_and_a_change_does_not(monkeypatch):
+    from aecnav_cli.nav import _grid_kernels as K
+
+    boxes = box_room(3.0, 2.0)
+    frames = spin_frames(boxes, 0.0, 0.0, n=3)
+    maps = mapped(boxes, frames[:2])
+    ex = Explorer(ExploreConfig(), maps.cfg)
+    searches, detections = [], []
+    real_search, real_detect = K.shortest_paths, FD.frontier_candidates
+    monkeypatch.setattr(K, "shortest_paths", lambda *a: searches.append(1) or real_search(*a))
+    monkeypatch.setattr(FD, "frontier_candidates", lambda *a: detections.append(1) or real_detect(*a))
+    xy = np.zeros(2)
+    first = ex.best_frontier(maps, xy, 0.0)
+    before = [(tuple(f.target_cell), f.info_gain, f.cost_m, f.path_cells.tobytes()) for f in ex.frontiers]
+    maps.value[:] += 0.01  # the value map moves on every frame; S is read again
+    maps.touch((), None)
+    again = ex.best_frontier(maps, xy, 0.0)
+    assert (len(searches), len(detections)) == (1, 1)  # no second search, no second detection
+    assert [(tuple(f.target_cell), f.info_gain, f.cost_m, f.path_cells.tobytes()) for f in ex.frontiers] == before
+    assert tuple(again.target_cell) == tuple(first.target_cell)
+    with pytest.raises(ValueError):
+        again.path_cells[0, 0] = -1  # the kept arrays are read-only: no caller can corrupt the next call's
+    # a fresh explorer on the same maps agrees with the reused result
+    fresh = Explorer(ExploreConfig(), maps.cfg)
+    fresh.best_frontier(maps, xy, 0.0)
+    assert [(tuple(f.target_cell), f.info_gain, f.cost_m) for f in fresh.frontiers] == [b[:3] for b in before]
+    # a frame that changes cells: searched and detected again
+    depth, T = frames[2]
+    maps.integrate(depth, CAMERA, T, 0.3)
+    assert maps.change_log[-1][1] != ()
+    ex.best_frontier(maps, xy, 0.0)
+    assert (len(searches), len(detections)) == (2, 3)  # the fresh explorer detected, but its search came from the cache
