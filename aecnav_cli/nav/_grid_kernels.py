@@ -66,31 +66,7 @@ def shortest_paths(passable, start_r, start_c):
     passable: (H, W) bool; diagonal steps need both side cells passable (no corner cutting).
     Returns ``dist`` (H, W) int32 in units of cell / STRAIGHT_COST (-1 = unreached) and ``parent``
     (H, W) int32 flat index of the previous cell (-1 at the start and where unreached).
-
-    When no border cell is passable (the planner's crops have an unknown margin), every cell the
-    search reaches is interior and `_shortest_paths_interior` runs the same search, in the same
-    order, without the per-cell border test.
     """
-    h, w = passable.shape
-    if h > 2 and w > 2 and passable[start_r, start_c]:
-        border = False
-        for c in range(w):
-            if passable[0, c] or passable[h - 1, c]:
-                border = True
-                break
-        if not border:
-            for r in range(h):
-                if passable[r, 0] or passable[r, w - 1]:
-                    border = True
-                    break
-        if not border:
-            return _shortest_paths_interior(passable, start_r, start_c)
-    return _shortest_paths_any(passable, start_r, start_c)
-
-
-@nb.njit(cache=True, nogil=True)
-def _shortest_paths_any(passable, start_r, start_c):
-    """`shortest_paths` on any grid: border cells are tested per popped cell."""
     h, w = passable.shape
     p = np.ascontiguousarray(passable).reshape(-1)
     dist = np.full(h * w, -1, np.int32)
@@ -140,67 +116,6 @@ def _shortest_paths_any(passable, start_r, start_c):
                     if k >= 4 and not (p[r * w + nc] and p[nr * w + c]):
                         continue
                 nd = d + cost8[k]
-                if dist[n] == -1 or nd < dist[n]:
-                    dist[n] = nd
-                    parent[n] = idx
-                    nbk = nd % nb_buckets
-                    buckets[nbk, counts[nbk]] = n
-                    counts[nbk] += 1
-                    pending += 1
-        counts[b] = 0
-        d += 1
-    return dist.reshape(h, w), parent.reshape(h, w)
-
-
-@nb.njit(cache=True, nogil=True)
-def _shortest_paths_interior(passable, start_r, start_c):
-    """`shortest_paths` for a grid whose border cells are all impassable (the start passable): no
-    reached cell lies on the border, so neighbours are flat offsets; buckets, pops and relaxations
-    happen in the same order, so dist and parent are the same."""
-    h, w = passable.shape
-    p = np.ascontiguousarray(passable).reshape(-1)
-    dist = np.full(h * w, -1, np.int32)
-    parent = np.full(h * w, -1, np.int32)
-    nb_buckets = DIAGONAL_COST + 1
-    buckets = np.empty((nb_buckets, h * w + 1), np.int32)
-    counts = np.zeros(nb_buckets, np.int64)
-    s0 = start_r * w + start_c
-    dist[s0] = 0
-    buckets[0, 0] = s0
-    counts[0] = 1
-    pending = 1
-    d = 0
-    while pending > 0:
-        b = d % nb_buckets
-        i = 0
-        while i < counts[b]:
-            idx = buckets[b, i]
-            i += 1
-            pending -= 1
-            if dist[idx] != d:
-                continue  # a stale entry: the cell was reached cheaper since
-            n_up, n_down, n_left, n_right = p[idx - w], p[idx + w], p[idx - 1], p[idx + 1]
-            for k in range(8):
-                # the order of `shortest_paths`: up, down, left, right, then the diagonals
-                if k == 0:
-                    n, ok = idx - w, n_up
-                elif k == 1:
-                    n, ok = idx + w, n_down
-                elif k == 2:
-                    n, ok = idx - 1, n_left
-                elif k == 3:
-                    n, ok = idx + 1, n_right
-                elif k == 4:
-                    n, ok = idx - w - 1, n_up and n_left and p[idx - w - 1]
-                elif k == 5:
-                    n, ok = idx - w + 1, n_up and n_right and p[idx - w + 1]
-                elif k == 6:
-                    n, ok = idx + w - 1, n_down and n_left and p[idx + w - 1]
-                else:
-                    n, ok = idx + w + 1, n_down and n_right and p[idx + w + 1]
-                if not ok:
-                    continue
-                nd = d + (STRAIGHT_COST if k < 4 else DIAGONAL_COST)
                 if dist[n] == -1 or nd < dist[n]:
                     dist[n] = nd
                     parent[n] = idx

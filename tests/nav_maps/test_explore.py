@@ -235,17 +235,3 @@ def test_a_target_the_agent_never_gets_closer_to_is_given_up():
     picks = [ex.best_frontier(maps, xy, 0.0).target_cell[1] < 100 for _ in range(X.PATIENCE_CALLS + 2)]
     assert all(picks[: X.PATIENCE_CALLS]) and not picks[-1]
     assert len(ex.blacklist) == 1
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_the_interior_search_finds_the_same_paths_as_the_bordered_one(seed):
-    rng = np.random.default_rng(seed)
-    n = 90
-    passable = rng.random((n, n)) < rng.uniform(0.55, 0.9)
-    passable[0, :] = passable[-1, :] = passable[:, 0] = passable[:, -1] = False  # a crop's unknown margin
-    rr, cc = np.nonzero(passable)
-    r, c = int(rr[len(rr) // 2]), int(cc[len(rr) // 2])
-    dist, parent = K.shortest_paths(passable, r, c)  # takes the interior search
-    ref_dist, ref_parent = K._shortest_paths_any(passable, r, c)
-    assert (dist == ref_dist).all() and (parent == ref_parent).all()
-    assert (dist > 0).sum() > 100  # the search went somewhere
