@@ -122,7 +122,7 @@ def store(world: Any) -> Path | None:
             if not (final / SET_FILE).is_file():
                 raise
         return final / SET_FILE
-    except OSError:
+    except (OSError, ValueError, TypeError):  # the cache is a convenience: a failure to file a set never stops a run
         return None
     finally:
         if tmp is not None and tmp.exists():
