@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import multiprocessing as mp
 from concurrent.futures import ProcessPoolExecutor
 
@@ -67,9 +66,9 @@ def _true_semantic_explorer(nav, world):
     from aecnav_cli.nav.explore import Explorer
 
     class TrueSemanticExplorer(Explorer):
-        def _semantic(self, maps, cell):
-            d = world.geodesic_to_goal(maps.cell_to_world(cell))
-            return -d if math.isfinite(d) else -UNREACHABLE_M
+        def semantic_values(self, maps, targets):
+            d = np.array([world.geodesic_to_goal(maps.cell_to_world(cell)) for cell in targets], dtype=np.float64)
+            return np.where(np.isfinite(d), -d, -UNREACHABLE_M)
 
     return TrueSemanticExplorer(nav.explore, nav.map)
 
@@ -79,8 +78,9 @@ def _room_prior_explorer(nav, world):
     from aecnav_cli.nav.explore import Explorer
 
     class RoomPriorExplorer(Explorer):
-        def _semantic(self, maps, cell):
-            return ROOM_PRIOR_S.get(world.goal_room_hops(maps.cell_to_world(cell)), 0.0)
+        def semantic_values(self, maps, targets):
+            return np.array([ROOM_PRIOR_S.get(world.goal_room_hops(maps.cell_to_world(cell)), 0.0) for cell in targets],
+                            dtype=np.float64)
 
     return RoomPriorExplorer(nav.explore, nav.map)
 

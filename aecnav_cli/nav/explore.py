@@ -207,7 +207,7 @@ class Explorer:
 
         gains = self._gain_cache.gains(maps, vps, v_off, cfg, cs, self._stamp, self._next_stamp)
         tg_g = targets[idx] + (r0, c0)
-        sem = FK.disk_readout(maps.value, maps.confidence, tg_g, self._semantic_disk, cfg.semantic_readout == "median")
+        sem = self.semantic_values(maps, tg_g)
         cands = []
         for j, i in enumerate(idx):
             cands.append(Frontier(
@@ -273,6 +273,14 @@ class Explorer:
         for arr in out:
             arr.flags.writeable = False  # kept for the next call: the frontiers get views of them
         return out
+
+    def semantic_values(self, maps: TopDownMaps, targets: np.ndarray) -> np.ndarray:
+        """S(f) of the frontiers whose target cells are ``targets`` ((F, 2) int global (row, col)): the
+        value map read within ``semantic_radius`` (``semantic_readout``). Returns (F,) float64.
+
+        The one place S comes from: a subclass that overrides it (benchmarks/semantic_headroom.py puts a
+        perfect prior here) changes S everywhere the explorer uses it."""
+        return FK.disk_readout(maps.value, maps.confidence, targets, self._semantic_disk, self.cfg.semantic_readout == "median")
 
     # ---------------------------------------------------------------------------------------
     def _score(self, cands: list[Frontier]) -> None:
