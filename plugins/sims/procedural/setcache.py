@@ -95,7 +95,7 @@ def exact_starts(data: Any, set_file: Path) -> Any:
         x, y, z, yaw = starts[e.episode_id]
         if max(abs(x - e.start_position[0]), abs(y - e.start_position[1]), abs(z - e.start_position[2]), abs(yaw - e.start_yaw_rad)) > 1e-6:
             raise ValueError(f"{set_file}: episode {e.episode_id}'s start does not match {STARTS_FILE}")
-        episodes.append(dataclasses.replace(e, start_position=(x, y, z), start_yaw_rad=yaw, info=e.info))
+        episodes.append(dataclasses.replace(e, start_position=(x, y, z), start_yaw_rad=yaw))
     return dataclasses.replace(data, episodes=episodes)
 
 

@@ -147,6 +147,7 @@ class ProceduralWorld(World):
         return self._set
 
     def _read_set(self, path: Path) -> None:
+        """Read the set of ``path`` (an episode file, or the cache's copy) and give its goals to its houses."""
         data = read_objectnav(path)
         self._generator = generator_record(data, path)  # checked before any house is built from it
         self._set = data
