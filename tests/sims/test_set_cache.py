@@ -101,3 +101,12 @@ def test_a_second_writer_keeps_the_first_copy_and_leaves_no_temporary_folder(cac
     assert setcache.store(a) == folder / setcache.SET_FILE  # a second writer finds the set there
     assert (folder / setcache.SET_FILE).stat().st_mtime_ns == stamp
     assert [p.name for p in cache.iterdir()] == [setcache.set_key(settings)]  # no ".KEY-*" left behind
+
+
+def test_a_cache_folder_that_cannot_be_written_does_not_stop_the_world(tmp_path, monkeypatch):
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("a file where the cache folder would go")
+    monkeypatch.setenv(setcache.CACHE_ENV, str(blocker))
+    world = ProceduralWorld(ProceduralSettings(**SMALL))
+    assert len(world.episodes()) == SMALL["num_scenes"] * SMALL["episodes_per_scene"]
+    assert setcache.store(world) is None and blocker.read_text().startswith("a file")
