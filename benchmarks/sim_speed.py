@@ -121,7 +121,7 @@ def main() -> None:
     enc, det = OracleEncoder(), OracleDetector()
     pattern = [Action.MOVE_FORWARD, Action.MOVE_FORWARD, Action.TURN_LEFT, Action.MOVE_FORWARD, Action.TURN_RIGHT,
                Action.MOVE_FORWARD, Action.TURN_LEFT, Action.TURN_LEFT]
-    from aecnav_plugins.sims.procedural.world import cam_pose
+    from aecnav_cli.datasets.frames import level_camera_pose
 
     step_ms, step_cpu_ms, cast_ms, enc_ms, det_ms, poses = [], [], [], [], [], []
     for e in episodes:
@@ -136,7 +136,7 @@ def main() -> None:
             cast_ms.append(cast_total[0] - c0)
             if args.against:
                 x, y, yaw = world.agent_pose_house()
-                poses.append((e.scene_id, cam_pose(x, y, yaw, settings.camera_height)))
+                poses.append((e.scene_id, level_camera_pose(x, y, settings.camera_height, yaw)))
             t = time.perf_counter()
             f = enc.encode(obs)
             enc_ms.append((time.perf_counter() - t) * 1e3)

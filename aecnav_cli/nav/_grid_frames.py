@@ -23,6 +23,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
+from aecnav_cli.datasets.frames import level_camera_pose
 from aecnav_cli.kinds import CameraIntrinsics
 
 
@@ -108,14 +109,7 @@ def save_frames(
 
 def pose_from_xy_yaw(x: float, y: float, yaw_rad: float, camera_height: float = 0.88) -> np.ndarray:
     """(4, 4) world-from-camera of a level camera at (x, y, camera_height) looking along yaw_rad."""
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    T = np.eye(4)
-    # columns: camera x (right), y (down), z (forward) in world coordinates
-    T[:3, 0] = (s, -c, 0.0)
-    T[:3, 1] = (0.0, 0.0, -1.0)
-    T[:3, 2] = (c, s, 0.0)
-    T[:3, 3] = (x, y, camera_height)
-    return T
+    return level_camera_pose(x, y, camera_height, yaw_rad)
 
 
 def render_depth(boxes: np.ndarray, camera: CameraIntrinsics, pose: np.ndarray, ceiling_m: float = 2.6) -> np.ndarray:

@@ -54,7 +54,7 @@ def frames(houses: dict) -> dict[str, np.ndarray]:
     from aecnav_cli.kinds import CameraIntrinsics
     from aecnav_plugins.sims.procedural.mesh import build_mesh
     from aecnav_plugins.sims.procedural.render import Renderer
-    from aecnav_plugins.sims.procedural.world import cam_pose
+    from aecnav_cli.datasets.frames import level_camera_pose
 
     small, full = CameraIntrinsics.from_hfov(160, 120, 79.0, 0.5, 5.0), CameraIntrinsics.from_hfov(640, 480, 79.0, 0.5, 5.0)
     out: dict[str, np.ndarray] = {}
@@ -62,7 +62,7 @@ def frames(houses: dict) -> dict[str, np.ndarray]:
         mesh = build_mesh(house)
         adaptive, exact = Renderer(mesh, house.grid, 1, True), Renderer(mesh, house.grid, 1, False)
         for i, (x, y, yaw) in enumerate(poses(house)):
-            T = cam_pose(x, y, yaw, 0.88)
+            T = level_camera_pose(x, y, 0.88, yaw)
             jobs = [("160x120", "adaptive", adaptive, small)]
             if i % 3 == 0:
                 jobs.append(("640x480", "adaptive", adaptive, full))

@@ -9,7 +9,7 @@ from aecnav_plugins.sims.procedural.mesh import build_mesh
 from aecnav_plugins.sims.procedural.placement import WALL_HALF_M
 from aecnav_plugins.sims.procedural.render import Renderer
 from aecnav_plugins.sims.procedural.parts import Instance, box
-from aecnav_plugins.sims.procedural.world import cam_pose
+from aecnav_cli.datasets.frames import level_camera_pose
 from tests.sims.layouts import empty_room
 
 CAM = CameraIntrinsics.from_hfov(160, 120, 79.0)
@@ -17,7 +17,7 @@ CAM = CameraIntrinsics.from_hfov(160, 120, 79.0)
 
 def _render(house, x, y, yaw, cam=CAM):
     r = Renderer(build_mesh(house), house.grid, nthreads=1)
-    T = cam_pose(x, y, yaw, 0.88)
+    T = level_camera_pose(x, y, 0.88, yaw)
     return r.render(cam, T), T
 
 
@@ -95,7 +95,7 @@ def test_adaptive_rays_render_the_same_frame_as_one_ray_per_pixel():
     rng = np.random.default_rng(0)
     for _ in range(5):
         x, y = nav.to_xy(cells[rng.integers(len(cells))])
-        T = cam_pose(x, y, rng.uniform(-math.pi, math.pi), 0.88)
+        T = level_camera_pose(x, y, 0.88, rng.uniform(-math.pi, math.pi))
         a, b = full.render(cam, T), adaptive.render(cam, T)
         same = a["instance_ids"] == b["instance_ids"]
         assert same.mean() > 0.999

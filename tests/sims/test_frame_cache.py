@@ -9,7 +9,7 @@ from pydantic import ValidationError
 from aecnav_cli.kinds import Action
 from aecnav_plugins.sims.procedural import ProceduralSettings
 from aecnav_plugins.sims.procedural.framecache import FrameCache
-from aecnav_plugins.sims.procedural.world import cam_pose
+from aecnav_cli.datasets.frames import level_camera_pose
 
 
 def _frame(value: int, n: int = 10) -> dict:
@@ -74,12 +74,12 @@ def test_world_frames_from_the_cache_equal_fresh_renders(small_world):
     world.reset(ep, 0)
     scene = world.scene(ep.scene_id)
     x, y, yaw = world.agent_pose_house()
-    seen, repeats = {FrameCache.key(scene.scene_id, cam_pose(x, y, yaw, world.settings.camera_height))}, 0
+    seen, repeats = {FrameCache.key(scene.scene_id, level_camera_pose(x, y, world.settings.camera_height, yaw))}, 0
     actions = [Action.MOVE_FORWARD] * 40 + [Action.TURN_LEFT, Action.TURN_RIGHT] * 3 + [Action.TURN_LEFT] * 12
     for a in actions:
         obs = world.act(a)
         x, y, yaw = world.agent_pose_house()
-        T = cam_pose(x, y, yaw, world.settings.camera_height)
+        T = level_camera_pose(x, y, world.settings.camera_height, yaw)
         key = FrameCache.key(scene.scene_id, T)
         repeats += key in seen
         seen.add(key)

@@ -28,10 +28,10 @@ def test_lru_replay_counts_hits_per_episode_at_each_capacity():
 
 def test_rounded_key_recovers_the_pose_in_mm_and_microradians():
     from aecnav_plugins.sims.procedural.framecache import FrameCache
-    from aecnav_plugins.sims.procedural.world import cam_pose
+    from aecnav_cli.datasets.frames import level_camera_pose
 
     fc = _load("frame_cache")
-    scene, x_mm, y_mm, yaw_urad = fc._rounded(FrameCache.key("s", cam_pose(1.2344, 2.5, -2.75, 0.88)))
+    scene, x_mm, y_mm, yaw_urad = fc._rounded(FrameCache.key("s", level_camera_pose(1.2344, 2.5, 0.88, -2.75)))
     assert (scene, x_mm, y_mm, yaw_urad) == ("s", 1234, 2500, -2750000)
 
 

@@ -207,7 +207,7 @@ class EmulatedRobot:
 
     def capture(self) -> Captured:
         """Render the current view (call it off the event loop: it takes milliseconds)."""
-        from aecnav_plugins.sims.procedural.world import cam_pose
+        from aecnav_cli.datasets.frames import level_camera_pose
 
         with self._lock:
             xy, yaw, scene, goal = self._xy.copy(), self._yaw, self._scene, self.goal
@@ -215,7 +215,7 @@ class EmulatedRobot:
             frame_no = self._frame_no
         pose, _ = self.pose()
         t_ns, t_mono = time.time_ns(), time.monotonic()
-        out = scene.renderer.render(self.camera, cam_pose(xy[0], xy[1], yaw, self.camera_height))
+        out = scene.renderer.render(self.camera, level_camera_pose(xy[0], xy[1], self.camera_height, yaw))
         depth = np.asarray(out["depth_m"], np.float32)
         units = np.clip(np.round(depth * 1000.0), 0, 65535).astype(np.uint16)
         info = {

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from aecnav_cli.datasets.frames import planar_pose
 from aecnav_cli.errors import AecnavError
 from aecnav_cli.kinds import Action, CameraIntrinsics, Command, EpisodeSpec, Observation, Robot, Truth, VelocityCommand
 from aecnav_plugins.robots.go2 import protocol as P
@@ -31,14 +32,6 @@ from aecnav_plugins.robots.go2.images import decode_color, decode_depth
 from aecnav_plugins.robots.go2.settings import Go2Settings
 
 FRAME_WAIT_S = 2.0
-
-
-def planar(x: float, y: float, yaw: float) -> np.ndarray:
-    """(4, 4) transform of a frame at (x, y, 0) rotated by yaw about z."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    T = np.eye(4)
-    T[:2, :2], T[:2, 3] = [[c, -s], [s, c]], (x, y)
-    return T
 
 
 class Go2World(Robot):
@@ -89,7 +82,7 @@ class Go2World(Robot):
         self._stopped, self._steps, self._path, self._last_xy = False, 0, 0.0, None
         frame = self._fresh_frame(time.time_ns())
         x, y, yaw = frame.pose.x, frame.pose.y, frame.pose.yaw
-        self._ep_from_odom = np.linalg.inv(planar(x, y, yaw))
+        self._ep_from_odom = np.linalg.inv(planar_pose(x, y, 0.0, yaw))
         self._t0_ns = self.client.to_local_ns(frame.t_capture_ns)
         return self._observe(frame)
 
@@ -238,7 +231,7 @@ class Go2World(Robot):
                                float(f.depth_max_m))
         depth[(depth < cam.depth_min_m) | (depth > cam.depth_max_m + 1e-3)] = 0.0
         depth = np.minimum(depth, np.float32(cam.depth_max_m))
-        T = self._ep_from_odom @ planar(f.pose.x, f.pose.y, f.pose.yaw) @ self._base_cam
+        T = self._ep_from_odom @ planar_pose(f.pose.x, f.pose.y, 0.0, f.pose.yaw) @ self._base_cam
         xy = T[:2, 3]
         if self._last_xy is not None:
             self._path += float(np.linalg.norm(xy - self._last_xy))

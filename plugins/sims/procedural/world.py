@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from aecnav_cli.datasets import ObjectNavSet, goals_key, read_objectnav, write_objectnav
+from aecnav_cli.datasets.frames import level_camera_pose, planar_pose
 from aecnav_cli.errors import AecnavError, ConfigError
 from aecnav_cli.kinds import Action, CameraIntrinsics, Command, EpisodeSpec, Observation, Truth, VelocityCommand, World
 from aecnav_plugins.sims.procedural import setcache
@@ -47,22 +48,6 @@ _SCENE_RE = re.compile(r"seed(-?\d+)(?:-(hm3d))?/house(\d+)\.house\.json$")
 VELOCITY_SUBSTEP_S = 0.05
 NEAR_CATEGORY_M = 1.0
 """``stopped_near_category`` names the nearest instance within this distance of the stop position."""
-
-
-def cam_pose(x: float, y: float, yaw: float, height: float) -> np.ndarray:
-    """(4, 4) pose_world_from_cam of a level camera (OpenCV axes) at (x, y, height) looking along yaw."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = (s, -c, 0.0), (0.0, 0.0, -1.0), (c, s, 0.0), (x, y, height)
-    return T
-
-
-def planar(x: float, y: float, yaw: float) -> np.ndarray:
-    """(4, 4) transform of a frame at (x, y, 0) rotated by yaw about z."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    T = np.eye(4)
-    T[:2, :2], T[:2, 3] = [[c, -s], [s, c]], (x, y)
-    return T
 
 
 class ProceduralWorld(World):
@@ -183,7 +168,7 @@ class ProceduralWorld(World):
             "spec": episode, "scene": scene, "xy": np.array([x, y]), "yaw": float(episode.start_yaw_rad), "steps": 0,
             "path": 0.0, "collisions": 0, "stopped": False, "t": 0.0, "goal_ids": goal_ids, "goal_px_max": 0,
             "goal_lut": self._goal_lut(scene, goal_ids), "first_sighting": None,
-            "ep_from_house": np.linalg.inv(planar(x, y, float(episode.start_yaw_rad))),
+            "ep_from_house": np.linalg.inv(planar_pose(x, y, 0.0, float(episode.start_yaw_rad))),
         }
         self._ep["start_geo"] = scene.geodesic(episode.object_category, self._ep["xy"])
         return self._observe()
@@ -191,7 +176,7 @@ class ProceduralWorld(World):
     def _observe(self) -> Observation:
         ep, s = self._ep, self.settings
         scene: Scene = ep["scene"]
-        T_house = cam_pose(ep["xy"][0], ep["xy"][1], ep["yaw"], s.camera_height)
+        T_house = level_camera_pose(ep["xy"][0], ep["xy"][1], s.camera_height, ep["yaw"])
         out = self.frame_cache.get(FrameCache.key(scene.scene_id, T_house), lambda: scene.renderer.render(self.camera, T_house))
         if ep["goal_ids"]:
             ep["goal_px_max"] = max(ep["goal_px_max"], int(np.count_nonzero(_on_goal(out["instance_ids"][::4, ::4], ep["goal_lut"]))) * 16)
