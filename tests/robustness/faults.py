@@ -15,6 +15,7 @@ and patch scores from the episode whose seed is ``nan_seed`` (an encoder sees se
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import signal
 import sys
@@ -99,10 +100,14 @@ class FaultyEncoderSettings(F.FakeSettings):
     nan_seed: int | None = Field(None, description="the episode seed whose frames get NaN scores")
 
 
-class FaultyEncoder(F.FakeEncoder):
-    def __init__(self, settings: FaultyEncoderSettings) -> None:
+class _NanMixin:
+    """An encoder (mixed in before it) whose frames score NaN, scene and patches, in the episode whose
+    seed is ``nan_seed``."""
+
+    def __init__(self, settings) -> None:
         super().__init__(settings)
         self.nan_seed = settings.nan_seed
+        self.poisoned = False
 
     def reset(self, goal, confusers, seed) -> None:
         super().reset(goal, confusers, seed)
@@ -111,8 +116,13 @@ class FaultyEncoder(F.FakeEncoder):
     def encode(self, obs) -> Features:
         f = super().encode(obs)
         if self.poisoned:
-            return Features(scene_score=float("nan"), patch_scores=np.full_like(f.patch_scores, np.nan))
+            nan_patches = None if f.patch_scores is None else np.full_like(f.patch_scores, np.nan)
+            return dataclasses.replace(f, scene_score=float("nan"), patch_scores=nan_patches)
         return f
+
+
+class FaultyEncoder(_NanMixin, F.FakeEncoder):
+    """The bench fake encoder with NaN scores in one episode (:class:`_NanMixin`)."""
 
 
 class PerceivingAgent(F.FakeAgent):
