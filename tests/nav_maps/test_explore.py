@@ -53,12 +53,13 @@ def by_side(frontiers, col=None, row=None):
 
 
 
-def corridor_maps():
-    """A walled strip of explored cells, rows 95-105, cols 50-149, open (unknown) at both ends."""
+def corridor_maps(end: int = 150):
+    """A walled strip of explored cells, rows 95-105, cols 50 to end - 1, open (unknown) at both ends
+    (end=151: symmetric about col 100)."""
     explored = np.zeros((N, N), bool)
-    explored[95:106, 50:150] = True
+    explored[95:106, 50:end] = True
     obstacles = np.zeros((N, N), bool)
-    obstacles[94, 49:151] = obstacles[106, 49:151] = True
+    obstacles[94, 49:end + 1] = obstacles[106, 49:end + 1] = True
     return hand_maps(explored, obstacles)
 
 def test_minmax_normalises_to_unit_range_and_a_constant_term_to_zero():
@@ -126,11 +127,7 @@ def test_utility_is_the_sum_of_normalised_terms_and_semantic_term_can_be_dropped
 
 
 def test_current_frontier_is_kept_unless_another_beats_it_by_the_margin():
-    explored = np.zeros((N, N), bool)
-    explored[95:106, 50:151] = True
-    obstacles = np.zeros((N, N), bool)
-    obstacles[94, 49:152] = obstacles[106, 49:152] = True
-    maps = hand_maps(explored, obstacles)
+    maps = corridor_maps(end=151)
     xy = agent_xy(maps, (100, 100))  # equidistant from both ends
     maps.value[95:106, 50:60] = 0.5
     maps.value[95:106, 141:151] = 0.4

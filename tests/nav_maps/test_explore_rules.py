@@ -12,7 +12,7 @@ from aecnav_cli.nav.explore import floored, minmax
 from aecnav_cli.nav.params import ExploreConfig
 
 from .grids import hand_maps
-from .test_explore import N, agent_xy, by_side, corridor_maps, explorer, walled_square
+from .test_explore import agent_xy, by_side, corridor_maps, explorer, walled_square
 
 
 def test_median_readout_ignores_unseen_cells_and_a_noise_spike_that_max_picks():
@@ -58,11 +58,7 @@ def test_the_explorer_floors_s_at_the_value_maps_spread_over_seen_cells():
 
 
 def test_hysteresis_off_switches_on_the_first_call():
-    explored = np.zeros((N, N), bool)
-    explored[95:106, 50:151] = True
-    obstacles = np.zeros((N, N), bool)
-    obstacles[94, 49:152] = obstacles[106, 49:152] = True
-    maps = hand_maps(explored, obstacles)
+    maps = corridor_maps(end=151)
     maps.confidence[:] = 1.0
     xy = agent_xy(maps, (100, 100))
     maps.value[95:106, 50:60], maps.value[95:106, 141:151] = 0.5, 0.4
