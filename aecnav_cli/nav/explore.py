@@ -155,7 +155,7 @@ class Explorer:
         """Spread of the value map over its seen cells at the last call (the floor of S~'s range)."""
         self._gain_cache.reset()
         self._spread.reset()
-        self._geometry = None  # (path field, blacklist, crop origin, frontier geometry) of the last call
+        self._geometry = None  # (path field, blacklist, frontier geometry) of the last call
         self._stamp_id = 0
         self._stamp.fill(0)
 
@@ -192,17 +192,17 @@ class Explorer:
         expl = maps.explored[r0:r1, c0:c1]
         blacklist_key = np.asarray(self.blacklist, np.int64).tobytes()
         memo = self._geometry
-        if memo is not None and memo[0] is field and memo[1] == blacklist_key and memo[2] == (r0, c0):
+        if memo is not None and memo[0] is field and memo[1] == blacklist_key:
             # the same path field (no explored or obstacle cell changed, same start): the same frontiers,
             # targets, paths and viewpoints as the last call; only S and the choice are new
-            cells, offsets, targets, idx, paths, p_off, vps, v_off, costs = memo[3]
+            cells, offsets, targets, idx, paths, p_off, vps, v_off, costs = memo[2]
         else:
             self._geometry = None
             geometry = self._frontier_geometry(maps, field, expl, (r0, r1, c0, c1))
             if geometry is None:
                 self.current = None
                 return None
-            self._geometry = (field, blacklist_key, (r0, c0), geometry)
+            self._geometry = (field, blacklist_key, geometry)  # the field is of one crop: its origin need not be kept
             cells, offsets, targets, idx, paths, p_off, vps, v_off, costs = geometry
 
         gains = self._gain_cache.gains(maps, vps, v_off, cfg, cs, self._stamp, self._next_stamp)
