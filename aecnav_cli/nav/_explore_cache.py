@@ -12,8 +12,10 @@ import numpy as np
 
 from aecnav_cli.nav import _frontier_kernels as FK
 
-G_CACHE_SIZE = 4096
-"""Frontier viewpoint sets whose G the cache remembers."""
+G_TABLE_SLOTS = 1 << 16
+"""Viewpoints the G table has slots for (a power of two; kept under 5/8 full)."""
+G_TABLE_CELLS = 1 << 22
+"""Unknown cells (int32 indices, 16 MB) the G table can hold over all its viewpoints."""
 SPREAD_TILE = 32
 """Tile side, cells, of the per-tile value-map extremes that give the floored normalisation's range."""
 
@@ -30,67 +32,73 @@ def _changes_since(log: list, version: int | None) -> list | None:
 
 
 class GainCache:
-    """G(f) by frontier viewpoint set, valid while no cell within the ray range of them changed.
+    """G(f) from a table of viewpoints (`FK.viewpoint_gains`): each viewpoint's fan is cast once, and
+    its list of visible unknown cells is kept while no cell within the rays' reach of it changes.
 
-    On a turn in place most paths, and so most viewpoint sets, stay as they were; so does G,
-    unless the frame revealed cells its rays can read. Keys are the viewpoints' bytes (global
-    row, col, heading), so a frontier whose path moved by a cell is recomputed.
+    A frontier's G is the size of the union of its viewpoints' lists, so it equals a fresh cast of
+    all of them. With the viewpoints counted back from the frontier end, a path's viewpoints stay
+    where they were while its tail does, so after a step only the viewpoints near the agent (whose
+    surroundings the frame changed) and those on the re-routed part of a path are cast.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, size_cells: int, slots: int = G_TABLE_SLOTS, cells: int = G_TABLE_CELLS) -> None:
+        if slots < 16 or slots & (slots - 1):
+            raise ValueError(f"slots must be a power of two of at least 16, not {slots}")
+        self._keys = np.zeros((slots, 3), np.float64)
+        self._state = np.zeros(slots, np.int8)
+        self._boxes = np.zeros((slots, 4), np.int64)
+        self._first = np.zeros(slots, np.int64)
+        self._length = np.zeros(slots, np.int64)
+        self._pool = np.zeros(cells, np.int32)
+        self._counters = np.zeros(4, np.int64)  # pool top, slots in use, casts, hits
+        self._vstamp = np.zeros(size_cells * size_cells, np.int32)
+        self._vstamp_id = 0
         self.reset()
 
     def reset(self) -> None:
         """Forget everything (a new episode)."""
-        self._cache: dict[bytes, tuple[int, tuple[int, int, int, int]]] = {}  # viewpoints -> (G, box its rays read)
-        self._maps, self._version = None, None
+        self._state.fill(0)
+        self._counters[:2] = 0
+        self._maps, self._version, self._rays = None, None, None
+
+    @property
+    def casts(self) -> int:
+        """Viewpoint fans cast since the explorer was made."""
+        return int(self._counters[2])
 
     def gains(self, maps, vps: np.ndarray, v_off: np.ndarray, cfg, cell_m: float, stamp: np.ndarray, next_stamp) -> np.ndarray:
         """(F,) int64 G of the frontiers owning ``vps[v_off[i]:v_off[i + 1]]`` ((V, 3) global).
 
         cfg: the ExploreConfig (ray settings); stamp, next_stamp: the explorer's scratch array and
-        its id allocator. Frontiers not cached are cast in one compiled call (rays on the whole
-        map: beyond the crop is unknown).
+        its id allocator (one id per frontier). Rays run on the whole map: beyond the crop is unknown.
         """
+        rays = (math.radians(cfg.ray_fov_deg) / 2.0, math.radians(cfg.ray_step_deg), cfg.ray_range / cell_m)
+        if rays != self._rays:
+            self.reset()
+            self._rays = rays
         self._expire(maps)
+        n_v = len(vps)
+        if self._vstamp_id + 3 * n_v + 1 >= np.iinfo(np.int32).max:  # at most three casts per viewpoint
+            self._vstamp.fill(0)
+            self._vstamp_id = 0
         n_f = len(v_off) - 1
-        gains = np.zeros(n_f, np.int64)
-        keys = [vps[v_off[i]:v_off[i + 1]].tobytes() for i in range(n_f)]
-        todo = []
-        for i, k in enumerate(keys):
-            hit = self._cache.get(k)
-            if hit is None:
-                todo.append(i)
-            else:
-                gains[i] = hit[0]
-        if todo:
-            sub = [vps[v_off[i]:v_off[i + 1]] for i in todo]
-            off = np.cumsum([0] + [len(v) for v in sub]).astype(np.int64)
-            fresh = FK.path_gains_fast(
-                maps.explored, maps.obstacles, np.concatenate(sub), off,
-                math.radians(cfg.ray_fov_deg) / 2.0, math.radians(cfg.ray_step_deg), cfg.ray_range / cell_m,
-                stamp, next_stamp(len(todo)),
-            )
-            reach = int(math.ceil(cfg.ray_range / cell_m)) + 2  # every ray sample lies within this of its viewpoint
-            for i, g, v in zip(todo, fresh, sub):
-                box = (int(v[:, 0].min()) - reach, int(v[:, 0].max()) + reach + 1, int(v[:, 1].min()) - reach, int(v[:, 1].max()) + reach + 1)
-                self._cache[keys[i]] = (int(g), box)
-                gains[i] = g
-        if len(self._cache) > G_CACHE_SIZE:  # forget the oldest (dicts keep insertion order)
-            for k in list(self._cache)[: len(self._cache) - G_CACHE_SIZE]:
-                del self._cache[k]
+        reach = int(math.ceil(rays[2])) + 2  # every ray sample lies within this of its viewpoint
+        gains, casts = FK.viewpoint_gains(
+            maps.explored, maps.obstacles, vps, np.asarray(v_off, np.int64), *rays, reach,
+            stamp.reshape(-1), next_stamp(n_f), self._vstamp, self._vstamp_id + 1,
+            self._keys, self._state, self._boxes, self._first, self._length, self._pool, self._counters,
+        )
+        self._vstamp_id += int(casts) + 1
         return gains
 
     def _expire(self, maps) -> None:
         """Drop the entries whose ray box meets a cell changed since the last call."""
         boxes = _changes_since(maps.change_log, self._version) if self._maps is maps else None
         if boxes is None:
-            self._cache.clear()
+            self._state.fill(0)
+            self._counters[:2] = 0
         elif boxes:
-            stale = [k for k, (_, e) in self._cache.items()
-                     if any(b[0] < e[1] and e[0] < b[1] and b[2] < e[3] and e[2] < b[3] for b in boxes)]
-            for k in stale:
-                del self._cache[k]
+            FK.expire_viewpoints(self._state, self._boxes, np.asarray(boxes, np.int64).reshape(-1, 4))
         self._maps, self._version = maps, maps.version
 
 

@@ -139,7 +139,7 @@ class Explorer:
         self._mark = np.zeros((n, n), np.int32)  # pocket flood ids (FK.frontier_segments)
         self._index = np.full((n, n), -1, np.int32)  # frontier cell -> index scratch, kept all -1
         self._mark_next = 1
-        self._gain_cache = GainCache()
+        self._gain_cache = GainCache(n)
         self._spread = SpreadTiles(n)
         self._semantic_disk = disk_kernel(self.cfg.semantic_radius / self.map_cfg.cell_size).astype(bool)
         self.reset()
@@ -266,7 +266,8 @@ class Explorer:
         if idx.size == 0:
             return None
         paths, p_off, vps, v_off, costs = FK.paths_and_viewpoints(
-            parent, dist, targets[idx], expl, cs, cfg.viewpoint_stride, TANGENT_HALF_M, int(round(END_LOOK_RADIUS_M / cs)))
+            parent, dist, targets[idx], expl, cs, cfg.viewpoint_stride, TANGENT_HALF_M, int(round(END_LOOK_RADIUS_M / cs)),
+            cfg.viewpoint_anchor == "frontier")
         vps += (r0, c0, 0.0)
         paths += np.array([r0, c0], np.int32)
         out = (cells, offsets, targets, idx, paths, p_off, vps, v_off, costs)

@@ -82,6 +82,10 @@ class ExploreConfig(_Section):
     ray_range: float = Field(5.0, gt=0.0, le=50.0, allow_inf_nan=False, description="range of the information-gain rays, metres")
     ray_fov_deg: float = Field(79.0, gt=0.0, le=360.0, allow_inf_nan=False, description="horizontal field of view the rays cover, degrees")
     viewpoint_stride: float = Field(0.75, ge=0.05, le=50.0, allow_inf_nan=False, description="spacing of viewpoints along the BFS path, metres")
+    viewpoint_anchor: Literal["frontier", "agent"] = Field(
+        "frontier", description="where the viewpoint spacing along the path is counted from: back from the frontier end (the default: a "
+        "path's viewpoints stay put as the agent moves, so their rays are reused) or forward from the agent"
+    )
     semantic_radius: float = Field(0.5, ge=0.0, le=5.0, allow_inf_nan=False, description="S(f) reads the value map within this radius of the frontier's target cell, metres")
     semantic_readout: Literal["median", "max"] = Field(
         "median", description="S(f) from the cells within semantic_radius: median of the seen cells (VLFM's pixel_value_within_radius, "

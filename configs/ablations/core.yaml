@@ -19,3 +19,5 @@ variants:
   - {name: keep G = 0 frontiers, group: selection rules, set: {nav.explore.drop_zero_gain: false}}
   - {name: w/o small-pocket filter, group: selection rules, set: {nav.explore.min_pocket_area: 0.0}}
   - {name: w/o segment splitting, group: selection rules, set: {nav.explore.segment_radius: 100.0}}
+  # G's viewpoints every 0.75 m counted forward from the agent (the default counts them back from the frontier end)
+  - {name: viewpoints counted from the agent, group: selection rules, set: {nav.explore.viewpoint_anchor: agent}}

@@ -22,9 +22,10 @@ GOLDEN = Path(__file__).with_name("golden") / "decisions.npz"
 
 
 def old_rule() -> ExploreConfig:
-    """The selection rule the golden was recorded with (issue 14 made median + floored the default)."""
+    """The selection rule the golden was recorded with (issue 14 made median + floored the default; issue 13
+    counted the viewpoints back from the frontier end)."""
     fields = ExploreConfig.model_fields
-    kw = {k: v for k, v in (("semantic_readout", "max"), ("semantic_norm", "minmax")) if k in fields}
+    kw = {k: v for k, v in (("semantic_readout", "max"), ("semantic_norm", "minmax"), ("viewpoint_anchor", "agent")) if k in fields}
     return ExploreConfig(**kw)
 
 

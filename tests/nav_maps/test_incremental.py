@@ -54,34 +54,90 @@ def test_frontier_segments_match_the_connected_component_passes_they_replaced(se
     assert (index == -1).all() and nxt >= 1
 
 
-def test_g_is_reused_when_nothing_near_its_viewpoints_changed(monkeypatch):
-    n = 400  # a walled 18 m corridor open at both ends: the west end's rays cannot reach the east end
+def _corridor():
+    """A walled 18 m corridor open at both ends: the west end's rays cannot reach the east end."""
+    n = 400
     explored, obstacles = np.zeros((n, n), bool), np.zeros((n, n), bool)
     explored[195:206, 20:380] = True
     obstacles[194, 19:381] = obstacles[206, 19:381] = True
-    maps = hand_maps(explored, obstacles)
+    return hand_maps(explored, obstacles)
+
+
+def test_g_is_reused_for_the_viewpoints_whose_surroundings_did_not_change():
+    maps = _corridor()
+    n = maps.cfg.size_cells
     xy = agent_xy(maps, (200, 60))
     ex = Explorer(ExploreConfig(), MapConfig(size_cells=n))
-    casts = []
-    real = FK.path_gains_fast
-    monkeypatch.setattr(FK, "path_gains_fast", lambda *a: casts.append(len(a[3]) - 1) or real(*a))
+    table = ex._gain_cache
     ex.best_frontier(maps, xy, 0.0)
     first = {tuple(f.target_cell): f.info_gain for f in ex.frontiers}
+    n_vps = sum(len(f.viewpoints) for f in ex.frontiers)
+    assert table.casts == n_vps > 2  # every viewpoint cast once
     maps.touch(())  # a new version that changed no cell (a frame that saw nothing new)
     ex.best_frontier(maps, xy, 0.0)
-    assert casts == [2]  # the second call cast nothing
-    # reveal cells just past the east end: the east frontier's G must be recomputed, the west one reused
+    assert table.casts == n_vps  # the second call cast nothing
+    # reveal cells just past the east end: the viewpoints within ray reach of them are cast again, no other
     maps.explored[195:206, 380:383] = True
     maps.touch((195, 206, 380, 383))
     ex.best_frontier(maps, xy, 0.0)
-    assert casts == [2, 1]
+    reach = int(np.ceil(ex.cfg.ray_range / maps.cfg.cell_size)) + 2
+    near = [v for f in ex.frontiers for v in f.viewpoints if v[1] + reach + 1 > 380 and v[1] - reach < 383]
+    assert 0 < len(near) < n_vps
+    assert table.casts == n_vps + len(near)
     fresh = Explorer(ExploreConfig(), MapConfig(size_cells=n))
     fresh.best_frontier(maps, xy, 0.0)
     assert {tuple(f.target_cell): f.info_gain for f in ex.frontiers} == {tuple(f.target_cell): f.info_gain for f in fresh.frontiers}
     assert {tuple(f.target_cell): f.info_gain for f in ex.frontiers} != first
+    before = table.casts
     maps.touch()  # a hand edit of unknown extent: everything is cast again
     ex.best_frontier(maps, xy, 0.0)
-    assert casts == [2, 1, 2, 2]  # (the third is the fresh explorer's)
+    assert table.casts == before + sum(len(f.viewpoints) for f in ex.frontiers)
+
+
+@pytest.mark.parametrize("anchor, kept", [("frontier", True), ("agent", False)])
+def test_viewpoints_counted_from_the_frontier_stay_put_as_the_agent_walks_toward_it(anchor, kept):
+    maps = _corridor()
+    ex = Explorer(ExploreConfig(viewpoint_anchor=anchor), MapConfig(size_cells=maps.cfg.size_cells))
+
+    def east_viewpoints(col):
+        ex.reset()
+        ex.best_frontier(maps, agent_xy(maps, (200, col)), 0.0)
+        east = max(ex.frontiers, key=lambda f: f.target_cell[1])
+        assert np.array_equal(east.viewpoints[-1, :2], east.path_cells[-1])  # the last one at the end
+        return {tuple(v) for v in east.viewpoints if v[1] > col + 20}  # beyond the path's head
+
+    a, b = east_viewpoints(60), east_viewpoints(65)  # a 0.25 m step east
+    assert len(a) > 10
+    assert (a == b) is kept
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_g_from_the_viewpoint_table_equals_a_fresh_cast_however_full_the_table(seed):
+    from aecnav_cli.nav._explore_cache import GainCache
+
+    rng = np.random.default_rng(seed)
+    explored = cv2.dilate((rng.random((200, 200)) < 0.01).astype(np.uint8), np.ones((25, 25), np.uint8)).astype(bool)
+    maps = hand_maps(explored, (rng.random((200, 200)) < 0.02) & explored)
+    cfg = ExploreConfig()
+    stamp = np.zeros((200, 200), np.int32)
+    ids = iter(range(1, 10**6, 1000))
+    small = GainCache(200, slots=16, cells=4000)  # compacts and forgets all the time
+    big = GainCache(200)
+    for _ in range(4):
+        rows = rng.integers(0, 200, 60)
+        cols = rng.integers(0, 200, 60)
+        vps = np.stack([rows, cols, rng.uniform(-np.pi, np.pi, 60)], axis=1).astype(np.float64)
+        vps[30:] = vps[:30]  # repeated viewpoints: hits within one call
+        v_off = np.array([0, 10, 25, 40, 60])
+        half_fov, step, rng_cells = np.radians(cfg.ray_fov_deg) / 2, np.radians(cfg.ray_step_deg), cfg.ray_range / 0.05
+        want = FK.path_gains_fast(maps.explored, maps.obstacles, vps, v_off, half_fov, step, rng_cells, stamp, next(ids))
+        for table in (small, big):
+            assert np.array_equal(table.gains(maps, vps, v_off, cfg, 0.05, stamp, lambda k: next(ids)), want)
+        r, c = rng.integers(0, 180, 2)  # the map changes in one box between calls
+        maps.explored[r:r + 20, c:c + 20] = True
+        maps.obstacles[r:r + 20, c:c + 20] |= rng.random((20, 20)) < 0.1
+        maps.touch((r, r + 20, c, c + 20))
+    assert small.casts > big.casts  # the small table had to cast again what it forgot
 
 
 def test_the_change_log_boxes_every_cell_a_frame_changed():
