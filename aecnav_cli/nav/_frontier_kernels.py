@@ -183,9 +183,9 @@ def _viewpoints_from_end(path, cell_m, stride_m, tangent_half_m):
 
 
 @nb.njit(cache=True, nogil=True)
-def end_heading(explored, er, ec, end_k, fallback):
+def end_heading(explored, er, ec, end_k):
     """The mean direction (rad) of the unknown cells within end_k cells (square) of (er, ec), as
-    numpy sums it; ``fallback`` when there are none or they cancel out."""
+    numpy sums it; NaN when there are none or they cancel out."""
     h, w = explored.shape
     a0, a1, b0, b1 = max(er - end_k, 0), min(er + end_k + 1, h), max(ec - end_k, 0), min(ec + end_k + 1, w)
     n_u = 0
@@ -194,7 +194,7 @@ def end_heading(explored, er, ec, end_k, fallback):
             if not explored[r, c]:
                 n_u += 1
     if n_u == 0:
-        return fallback
+        return np.nan
     ur = np.empty(n_u)
     uc = np.empty(n_u)
     k = 0
@@ -211,20 +211,21 @@ def end_heading(explored, er, ec, end_k, fallback):
     mr, mc = pairwise_sum(ur), pairwise_sum(uc)
     if mr * mr + mc * mc > 1e-12:
         return math.atan2(mr, mc)
-    return fallback
+    return np.nan
 
 
 @nb.njit(cache=True, nogil=True)
-def paths_and_viewpoints(parent, dist, targets, explored, cell_m, stride_m, tangent_half_m, end_k, from_end):
+def paths_and_viewpoints(parent, dist, targets, explored, cell_m, stride_m, tangent_half_m, end_k, from_end, end_known, end_look):
     """Shortest paths to ``targets`` and their viewpoints, for all frontiers at once.
 
     parent, dist: (h, w) int32 path field; targets: (F, 2) int64 crop cells; explored: (h, w) bool.
     A viewpoint sits every ``stride_m`` of arc length along the path, counted from the agent
     (``from_end`` False) or back from the end (True), and at the end, facing the path tangent over
     ``tangent_half_m`` either side; the last one faces the mean direction of the unknown cells
-    within ``end_k`` cells (square) of the end. Returns ``paths`` (sum P, 2) int32, ``path_off``
-    (F + 1,), ``vps`` (sum V, 3) float64 (row, col, heading_rad), ``vp_off`` (F + 1,), ``cost_m``
-    (F,) float64 (path length by the field's costs).
+    within ``end_k`` cells (square) of the end (`end_heading`; where ``end_known[f]``, the one in
+    ``end_look[f]``, NaN for none; the others are written there). Returns ``paths`` (sum P, 2) int32,
+    ``path_off`` (F + 1,), ``vps`` (sum V, 3) float64 (row, col, heading_rad), ``vp_off`` (F + 1,),
+    ``cost_m`` (F,) float64 (path length by the field's costs).
     """
     n_f = targets.shape[0]
     path_off = np.zeros(n_f + 1, np.int64)
@@ -242,7 +243,10 @@ def paths_and_viewpoints(parent, dist, targets, explored, cell_m, stride_m, tang
         else:
             vp = _viewpoints_from_agent(path, cell_m, stride_m, tangent_half_m)
         v = vp.shape[0]
-        vp[v - 1, 2] = end_heading(explored, path[p - 1, 0], path[p - 1, 1], end_k, vp[v - 1, 2])
+        if not end_known[f]:
+            end_look[f] = end_heading(explored, path[p - 1, 0], path[p - 1, 1], end_k)
+        if not math.isnan(end_look[f]):
+            vp[v - 1, 2] = end_look[f]
         plist.append(path)
         vlist.append(vp)
         path_off[f + 1] = path_off[f] + p
@@ -301,188 +305,6 @@ def path_gains_fast(explored, obstacles, viewpoints, offsets, half_fov_rad, step
                         count += 1
         out[f] = count
     return out
-
-
-# --- G from a table of viewpoints ----------------------------------------------------------------
-# Each viewpoint's fan is cast once and the distinct unknown cells it sees are kept (flat cell
-# indices in a pool), keyed by the viewpoint (row, col, heading); an entry is dropped when a cell
-# within its rays' reach changes (`expire_viewpoints`). G(f) is then the size of the union of its
-# viewpoints' lists, which equals what `path_gains_fast` counts for the same viewpoints.
-# counters: int64 [pool top, slots in use (live + dropped), casts, hits].
-EMPTY, LIVE, DROPPED = 0, 1, 2
-
-
-@nb.njit(cache=True, nogil=True)
-def _slot_of(keys, state, r, c, hd):
-    """(slot holding the viewpoint or -1, the slot to insert it at)."""
-    mask = state.shape[0] - 1
-    hsh = (r * 1000003 + c) * 1000003 + int(hd * 1e6)
-    i = hsh & mask
-    free = -1
-    while state[i] != EMPTY:
-        if state[i] == LIVE:
-            if keys[i, 0] == r and keys[i, 1] == c and keys[i, 2] == hd:
-                return i, -1
-        elif free < 0:
-            free = i
-        i = (i + 1) & mask
-    return -1, (i if free < 0 else free)
-
-
-@nb.njit(cache=True, nogil=True)
-def _cast_one(explored, obstacles, r0f, c0f, heading, n_rays, start, step_rad, n_steps, vstamp, vid, pool, top):
-    """Append the distinct unknown cells the fan from one viewpoint sees (flat indices) to
-    ``pool[top:]``; the new top, or -1 when the pool is full. The rays are those of
-    `path_gains_fast`, sample for sample."""
-    h, w = explored.shape
-    r0 = r0f + 0.5
-    c0 = c0f + 0.5
-    n = top
-    for k in range(n_rays):
-        a = heading + start + k * step_rad
-        dr = math.sin(a)
-        dc = math.cos(a)
-        last_r, last_c = -1, -1
-        for s in range(1, n_steps):
-            t = 0.5 * s
-            r = int(math.floor(r0 + t * dr))
-            c = int(math.floor(c0 + t * dc))
-            if r == last_r and c == last_c:
-                continue
-            last_r, last_c = r, c
-            if r < 0 or r >= h or c < 0 or c >= w:
-                break
-            if obstacles[r, c]:
-                break
-            if not explored[r, c]:
-                j = r * w + c
-                if vstamp[j] != vid:
-                    vstamp[j] = vid
-                    if n >= pool.shape[0]:
-                        return -1
-                    pool[n] = j
-                    n += 1
-    return n
-
-
-@nb.njit(cache=True, nogil=True)
-def _compact(keys, state, boxes, first, length, pool, counters, keep_slots, keep_pool):
-    """Drop the dropped entries and close the pool's gaps; when the live ones would still fill more
-    than ``keep_slots`` slots or ``keep_pool`` pool cells, forget everything instead."""
-    live = np.flatnonzero(state == LIVE)
-    total = 0
-    for i in live:
-        total += length[i]
-    if live.shape[0] > keep_slots or total > keep_pool:
-        state[:] = EMPTY
-        counters[0] = 0
-        counters[1] = 0
-        return
-    k_keys = keys[live].copy()
-    k_boxes = boxes[live].copy()
-    k_len = length[live].copy()
-    k_pool = np.empty(total, pool.dtype)
-    o = 0
-    for n in range(live.shape[0]):
-        i = live[n]
-        k_pool[o:o + length[i]] = pool[first[i]:first[i] + length[i]]
-        o += length[i]
-    state[:] = EMPTY
-    pool[:total] = k_pool
-    o = 0
-    for n in range(live.shape[0]):
-        _, slot = _slot_of(keys, state, int(k_keys[n, 0]), int(k_keys[n, 1]), k_keys[n, 2])
-        keys[slot] = k_keys[n]
-        boxes[slot] = k_boxes[n]
-        state[slot] = LIVE
-        first[slot] = o
-        length[slot] = k_len[n]
-        o += k_len[n]
-    counters[0] = total
-    counters[1] = live.shape[0]
-
-
-@nb.njit(cache=True, nogil=True)
-def viewpoint_gains(explored, obstacles, vps, v_off, half_fov_rad, step_rad, range_cells, reach,
-                    stamp, stamp_id0, vstamp, vstamp_id0, keys, state, boxes, first, length, pool, counters):
-    """G(f) of frontier i from the viewpoints ``vps[v_off[i]:v_off[i + 1]]`` ((V, 3) float, row, col,
-    heading), reading each viewpoint's list from the table and casting (and filing) the ones not
-    in it. stamp, vstamp: flat int32 scratch the size of the map; frontier i counts under stamp id
-    ``stamp_id0 + i``, cast j dedups under vstamp id ``vstamp_id0 + j`` (fresh ids, no clearing).
-    reach: the half-side (cells) of the box of cells a viewpoint's rays can read. Returns (G (F,)
-    int64, casts made)."""
-    cap = state.shape[0]
-    n_rays = int(math.floor(2.0 * half_fov_rad / step_rad + 1e-6)) + 1
-    start = -0.5 * (n_rays - 1) * step_rad
-    n_steps = int(range_cells * 2.0) + 1
-    n_f = v_off.shape[0] - 1
-    out = np.zeros(n_f, np.int64)
-    casts = 0
-    for f in range(n_f):
-        sid = stamp_id0 + f
-        count = 0
-        for v in range(v_off[f], v_off[f + 1]):
-            r = int(vps[v, 0])
-            c = int(vps[v, 1])
-            hd = vps[v, 2]
-            slot, free = _slot_of(keys, state, r, c, hd)
-            if slot < 0:
-                if counters[1] + 1 > (cap * 5) // 8:
-                    _compact(keys, state, boxes, first, length, pool, counters, cap // 4, pool.shape[0] // 2)
-                    _, free = _slot_of(keys, state, r, c, hd)
-                top = _cast_one(explored, obstacles, vps[v, 0], vps[v, 1], hd, n_rays, start, step_rad, n_steps,
-                                vstamp, vstamp_id0 + casts, pool, counters[0])
-                if top < 0:  # the pool is full: close its gaps (or start afresh) and cast again
-                    _compact(keys, state, boxes, first, length, pool, counters, cap // 4, pool.shape[0] // 2)
-                    _, free = _slot_of(keys, state, r, c, hd)
-                    casts += 1
-                    top = _cast_one(explored, obstacles, vps[v, 0], vps[v, 1], hd, n_rays, start, step_rad, n_steps,
-                                    vstamp, vstamp_id0 + casts, pool, counters[0])
-                    if top < 0:
-                        state[:] = EMPTY
-                        counters[0] = 0
-                        counters[1] = 0
-                        _, free = _slot_of(keys, state, r, c, hd)
-                        casts += 1
-                        top = _cast_one(explored, obstacles, vps[v, 0], vps[v, 1], hd, n_rays, start, step_rad, n_steps,
-                                        vstamp, vstamp_id0 + casts, pool, 0)
-                casts += 1
-                slot = free
-                if state[slot] == EMPTY:
-                    counters[1] += 1
-                state[slot] = LIVE
-                keys[slot, 0] = r
-                keys[slot, 1] = c
-                keys[slot, 2] = hd
-                boxes[slot, 0] = r - reach
-                boxes[slot, 1] = r + reach + 1
-                boxes[slot, 2] = c - reach
-                boxes[slot, 3] = c + reach + 1
-                first[slot] = counters[0]
-                length[slot] = top - counters[0]
-                counters[0] = top
-                counters[2] += 1
-            else:
-                counters[3] += 1
-            for j in range(first[slot], first[slot] + length[slot]):
-                cell = pool[j]
-                if stamp[cell] != sid:
-                    stamp[cell] = sid
-                    count += 1
-        out[f] = count
-    return out, casts
-
-
-@nb.njit(cache=True, nogil=True)
-def expire_viewpoints(state, boxes, changed):
-    """Drop the live entries whose box meets one of ``changed`` ((B, 4) int64 half-open r0, r1, c0, c1)."""
-    for i in range(state.shape[0]):
-        if state[i] != LIVE:
-            continue
-        for b in range(changed.shape[0]):
-            if changed[b, 0] < boxes[i, 1] and boxes[i, 0] < changed[b, 1] and changed[b, 2] < boxes[i, 3] and boxes[i, 2] < changed[b, 3]:
-                state[i] = DROPPED
-                break
 
 
 @nb.njit(cache=True, nogil=True)

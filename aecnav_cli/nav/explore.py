@@ -28,7 +28,8 @@ import numpy as np
 
 from aecnav_cli.nav import _frontier_detect as FD
 from aecnav_cli.nav import _frontier_kernels as FK
-from aecnav_cli.nav._explore_cache import GainCache, SpreadTiles
+from aecnav_cli.nav._explore_cache import SPLIT_CACHE_SIZE, EndLooks, SpreadTiles
+from aecnav_cli.nav._gain_table import GainTable
 from aecnav_cli.nav._grid_paths import known_crop, paths_from
 from aecnav_cli.nav.maps import TopDownMaps, disk_kernel
 from aecnav_cli.nav.params import ExploreConfig, MapConfig
@@ -139,7 +140,9 @@ class Explorer:
         self._mark = np.zeros((n, n), np.int32)  # pocket flood ids (FK.frontier_segments)
         self._index = np.full((n, n), -1, np.int32)  # frontier cell -> index scratch, kept all -1
         self._mark_next = 1
-        self._gain_cache = GainCache(n)
+        self._gains = GainTable(n)
+        self._end_looks = EndLooks()
+        self._splits: dict[bytes, list[np.ndarray]] = {}  # global cells of a segment -> its pieces (global)
         self._spread = SpreadTiles(n)
         self._semantic_disk = disk_kernel(self.cfg.semantic_radius / self.map_cfg.cell_size).astype(bool)
         self.reset()
@@ -153,7 +156,8 @@ class Explorer:
         self._challenges = 0
         self.value_spread = 0.0
         """Spread of the value map over its seen cells at the last call (the floor of S~'s range)."""
-        self._gain_cache.reset()
+        self._gains.reset()
+        self._end_looks.reset()
         self._spread.reset()
         self._geometry = None  # (path field, blacklist, frontier geometry) of the last call
         self._stamp_id = 0
@@ -205,7 +209,7 @@ class Explorer:
             self._geometry = (field, blacklist_key, geometry)  # the field is of one crop: its origin need not be kept
             cells, offsets, targets, idx, paths, p_off, vps, v_off, costs = geometry
 
-        gains = self._gain_cache.gains(maps, vps, v_off, cfg, cs, self._stamp, self._next_stamp)
+        gains = self._gains.gains(maps, vps, v_off, maps.world_to_cell(np.asarray(agent_xy, np.float64)), cfg, cs, self._stamp, self._next_stamp)
         tg_g = targets[idx] + (r0, c0)
         sem = self.semantic_values(maps, tg_g)
         cands = []
@@ -255,7 +259,7 @@ class Explorer:
             pieces = []
             for k in range(len(seg_off) - 1):
                 seg = seg_cells[seg_off[k]:seg_off[k + 1]]
-                pieces += [seg] if whole[k] else split_segment(seg, max_r)
+                pieces += [seg] if whole[k] else self._split(seg, (r0, c0), max_r)
             cells = np.concatenate(pieces).astype(np.int64)
             offsets = np.cumsum([0] + [len(p) for p in pieces]).astype(np.int64)
         targets, ok = FK.segment_targets(cells, offsets, dist, int(round(NEAR_TARGET_M / cs)))
@@ -265,15 +269,33 @@ class Explorer:
         idx = np.flatnonzero(ok)
         if idx.size == 0:
             return None
+        end_k = int(round(END_LOOK_RADIUS_M / cs))
+        tg_g = targets[idx] + (r0, c0)
+        known, look = self._end_looks.lookup(maps, tg_g, end_k)
         paths, p_off, vps, v_off, costs = FK.paths_and_viewpoints(
-            parent, dist, targets[idx], expl, cs, cfg.viewpoint_stride, TANGENT_HALF_M, int(round(END_LOOK_RADIUS_M / cs)),
-            cfg.viewpoint_anchor == "frontier")
+            parent, dist, targets[idx], expl, cs, cfg.viewpoint_stride, TANGENT_HALF_M, end_k,
+            cfg.viewpoint_anchor == "frontier", known, look)
+        self._end_looks.store(tg_g, known, look, crop, end_k)
         vps += (r0, c0, 0.0)
         paths += np.array([r0, c0], np.int32)
         out = (cells, offsets, targets, idx, paths, p_off, vps, v_off, costs)
         for arr in out:
             arr.flags.writeable = False  # kept for the next call: the frontiers get views of them
         return out
+
+    def _split(self, seg: np.ndarray, origin: tuple[int, int], max_r: float) -> list[np.ndarray]:
+        """`split_segment` of a segment in crop cells, split in global cells (so the pieces do not
+        depend on where the crop starts) and remembered: a segment far from the agent stays as it is
+        for many frames."""
+        cells = seg + origin
+        key = cells.tobytes() + np.float64(max_r).tobytes()
+        pieces = self._splits.get(key)
+        if pieces is None:
+            pieces = split_segment(cells, max_r)
+            self._splits[key] = pieces
+            if len(self._splits) > SPLIT_CACHE_SIZE:
+                del self._splits[next(iter(self._splits))]  # the oldest
+        return [p - origin for p in pieces]
 
     def semantic_values(self, maps: TopDownMaps, targets: np.ndarray) -> np.ndarray:
         """S(f) of the frontiers whose target cells are ``targets`` ((F, 2) int global (row, col)): the

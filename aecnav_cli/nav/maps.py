@@ -74,6 +74,14 @@ def fuse_value(value: np.ndarray, confidence: np.ndarray, new_conf: np.ndarray, 
     confidence[touched] = (c_old * c_old + c_new * c_new) / denom
 
 
+def _box_of(mask: np.ndarray, r0: int, c0: int) -> tuple:
+    """The half-open global box (r0, r1, c0, c1) of a window's True cells (window origin r0, c0), () for none."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if not rows.size:
+        return ()
+    return (r0 + int(rows[0]), r0 + int(rows[-1]) + 1, c0 + int(cols[0]), c0 + int(cols[-1]) + 1)
+
+
 class TopDownMaps:
     """Obstacle, explored, navigable and value maps, updated incrementally frame by frame.
 
@@ -108,6 +116,11 @@ class TopDownMaps:
         may have changed). Consumers (the explorer's G cache) reuse what no box touched."""
         self.value_log: list[tuple[int, tuple[int, int, int, int] | None]] = []
         """(version, box) per recent version, as ``change_log`` but for the value and confidence maps."""
+        self.reblock_log: list[tuple[int, np.ndarray | None]] = []
+        """(version, cells) per recent version: the (K, 2) int64 global cells that were explored before
+        the version and whose obstacle state it changed (None: not known; every cell of the version's
+        ``change_log`` box may have). Elsewhere a version only turned unknown cells into explored ones
+        (explored cells stay explored), which the G table tells apart from its lists of unknown cells."""
         self.reset()
 
     @property
@@ -131,20 +144,23 @@ class TopDownMaps:
         self.touch()
         self.last_window: tuple[int, int, int, int] | None = None
 
-    def touch(self, changed: tuple | None = None, value_changed: tuple | None = None) -> None:
+    def touch(self, changed: tuple | None = None, value_changed: tuple | None = None, reblocked: np.ndarray | None = None) -> None:
         """Declare the maps changed (integrate does it; call it after editing the arrays by hand):
         cached shortest paths are recomputed. changed: the box of the cells whose explored or
         obstacle state changed ((r0, r1, c0, c1), () for none); value_changed: the same for the
-        value and confidence maps; None, the default, says anything may have. The shortest paths
-        from the agent are recomputed after any change of explored or obstacle cells (changed not
-        ``()``); a frame that changed none keeps them (navigable follows from those two)."""
+        value and confidence maps; None, the default, says anything may have; reblocked: the (K, 2)
+        global cells among ``changed`` that were explored before and changed their obstacle state
+        (None, the default: any cell of ``changed``). The shortest paths from the agent are recomputed after any
+        change of explored or obstacle cells (changed not ``()``); a frame that changed none keeps
+        them (navigable follows from those two)."""
         self.version = getattr(self, "version", 0) + 1
         if changed != ():
             self._paths_cache = None
-        self.change_log.append((self.version, changed))
-        del self.change_log[:-CHANGE_LOG_LENGTH]
-        self.value_log.append((self.version, value_changed))
-        del self.value_log[:-CHANGE_LOG_LENGTH]
+        if changed == ():
+            reblocked = np.zeros((0, 2), np.int64)
+        for log, item in ((self.change_log, changed), (self.value_log, value_changed), (self.reblock_log, reblocked)):
+            log.append((self.version, item))
+            del log[:-CHANGE_LOG_LENGTH]
 
     # ---------------------------------------------------------------------------------------
     def world_to_cell(self, xy) -> np.ndarray:
@@ -228,10 +244,9 @@ class TopDownMaps:
         self.bounds = win if self.frames == 0 else (min(b[0], r0), max(b[1], r1), min(b[2], c0), max(b[3], c1))
         self.last_window = win
         self.frames += 1
-        changed = (obst != obst_before) | (expl != expl_before)
-        rows, cols = np.flatnonzero(changed.any(axis=1)), np.flatnonzero(changed.any(axis=0))
-        self.touch((r0 + int(rows[0]), r0 + int(rows[-1]) + 1, c0 + int(cols[0]), c0 + int(cols[-1]) + 1) if rows.size else (),
-                   win if math.isfinite(scene_score) else ())
+        flipped = obst != obst_before
+        self.touch(_box_of(flipped | (expl != expl_before), r0, c0), win if math.isfinite(scene_score) else (),
+                   np.argwhere(flipped & expl_before) + (r0, c0))
 
     # ---------------------------------------------------------------------------------------
     def _mark_disk(self, center_rc: np.ndarray, radius_m: float, obstacle: bool | None) -> None:

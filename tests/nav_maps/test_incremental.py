@@ -68,7 +68,7 @@ def test_g_is_reused_for_the_viewpoints_whose_surroundings_did_not_change():
     n = maps.cfg.size_cells
     xy = agent_xy(maps, (200, 60))
     ex = Explorer(ExploreConfig(), MapConfig(size_cells=n))
-    table = ex._gain_cache
+    table = ex._gains
     ex.best_frontier(maps, xy, 0.0)
     first = {tuple(f.target_cell): f.info_gain for f in ex.frontiers}
     n_vps = sum(len(f.viewpoints) for f in ex.frontiers)
@@ -111,9 +111,13 @@ def test_viewpoints_counted_from_the_frontier_stay_put_as_the_agent_walks_toward
     assert (a == b) is kept
 
 
+TINY = dict(slots=16, cells=4000, records=2, record_cells=3000)
+"""A table so small that it compacts, forgets and starts its records afresh all the time."""
+
+
 @pytest.mark.parametrize("seed", range(3))
 def test_g_from_the_viewpoint_table_equals_a_fresh_cast_however_full_the_table(seed):
-    from aecnav_cli.nav._explore_cache import GainCache
+    from aecnav_cli.nav._gain_table import GainTable
 
     rng = np.random.default_rng(seed)
     explored = cv2.dilate((rng.random((200, 200)) < 0.01).astype(np.uint8), np.ones((25, 25), np.uint8)).astype(bool)
@@ -121,8 +125,8 @@ def test_g_from_the_viewpoint_table_equals_a_fresh_cast_however_full_the_table(s
     cfg = ExploreConfig()
     stamp = np.zeros((200, 200), np.int32)
     ids = iter(range(1, 10**6, 1000))
-    small = GainCache(200, slots=16, cells=4000)  # compacts and forgets all the time
-    big = GainCache(200)
+    small, big = GainTable(200, **TINY), GainTable(200)
+    agent = np.array([100, 100])
     for _ in range(4):
         rows = rng.integers(0, 200, 60)
         cols = rng.integers(0, 200, 60)
@@ -132,12 +136,49 @@ def test_g_from_the_viewpoint_table_equals_a_fresh_cast_however_full_the_table(s
         half_fov, step, rng_cells = np.radians(cfg.ray_fov_deg) / 2, np.radians(cfg.ray_step_deg), cfg.ray_range / 0.05
         want = FK.path_gains_fast(maps.explored, maps.obstacles, vps, v_off, half_fov, step, rng_cells, stamp, next(ids))
         for table in (small, big):
-            assert np.array_equal(table.gains(maps, vps, v_off, cfg, 0.05, stamp, lambda k: next(ids)), want)
+            assert np.array_equal(table.gains(maps, vps, v_off, agent, cfg, 0.05, stamp, lambda k: next(ids)), want)
         r, c = rng.integers(0, 180, 2)  # the map changes in one box between calls
         maps.explored[r:r + 20, c:c + 20] = True
         maps.obstacles[r:r + 20, c:c + 20] |= rng.random((20, 20)) < 0.1
         maps.touch((r, r + 20, c, c + 20))
     assert small.casts > big.casts  # the small table had to cast again what it forgot
+
+
+@pytest.mark.parametrize("tiny", [False, True])
+def test_g_from_the_table_and_the_records_equals_a_fresh_cast_along_a_walk(tiny, monkeypatch):
+    """A mapped walk through a 20 x 20 m building: the maps' own change and reblock boxes decide what
+    is kept, and on every call each frontier's G equals a fresh cast of its viewpoints."""
+    import aecnav_cli.nav.explore as EX
+    from aecnav_cli.nav import _gain_table as GT
+    from aecnav_cli.nav.maps import TopDownMaps
+
+    from .test_scaling_bench import _load
+
+    frames = _load("_scaling").building_walk(90, 20.0)
+    maps = TopDownMaps(MapConfig(size_cells=500))
+    if tiny:
+        monkeypatch.setattr(EX, "GainTable", lambda n: GT.GainTable(n, **TINY))
+    ex = EX.Explorer(ExploreConfig(), maps.cfg)
+    real, calls = GT.viewpoint_gains, []
+
+    def checked(*a):
+        got = real(*a)
+        explored, obstacles, vps, v_off, _, _, half_fov, step, rng_cells = a[:9]
+        want = FK.path_gains_fast(explored, obstacles, vps, v_off, half_fov, step, rng_cells, np.zeros(explored.shape, np.int32), 1)
+        calls.append(np.array_equal(got[0], want))
+        return got
+
+    monkeypatch.setattr(GT, "viewpoint_gains", checked)
+    for depth, pose in zip(frames["depth"], frames["pose"]):
+        maps.integrate(depth, frames["camera"], pose, 0.2)
+        ex.best_frontier(maps, pose[:2, 3], 0.0)
+    assert len(calls) == 90 and all(calls)
+    table = ex._gains
+    if tiny:
+        assert table._counters[GT.EPOCH] > 10  # it compacted or forgot again and again
+    else:
+        assert table.record_hits > 0  # some frontiers' G came from their records
+        assert table.casts < 0.5 * sum(len(f.viewpoints) for f in ex.frontiers) * 90  # most viewpoints were kept
 
 
 def test_the_change_log_boxes_every_cell_a_frame_changed():
@@ -156,6 +197,9 @@ def test_the_change_log_boxes_every_cell_a_frame_changed():
         assert changed.any() and not (changed & ~inside).any()
         rows, cols = np.nonzero(changed)
         assert box == (rows.min(), rows.max() + 1, cols.min(), cols.max() + 1)
+        # the reblock log lists the cells that were explored and changed their obstacle state
+        assert maps.reblock_log[-1][0] == version
+        assert np.array_equal(maps.reblock_log[-1][1], np.argwhere((maps.obstacles != o0) & e0))
     # the same view again changes nothing: an empty box
     maps.integrate(*frames[-1][:1], CAMERA, frames[-1][1], 0.3)
     assert maps.change_log[-1][1] == ()
