@@ -27,7 +27,7 @@ Stages, each timed per frame with perf_counter (``--clock cpu``: process CPU tim
     planning  Explorer.best_frontier + Controller.toward (toward the chosen frontier)
 The camera follows the recorded poses, not the controller (whose collision memory is cleared
 before each frame, untimed). Prints a table, then one JSON line:
-``{"frames", "stages": {name: {"median_ms", "p95_ms"}}, "total_median_ms", "total_p95_ms", ...}``
+``{"frames", "stages": {name: {"median_ms", "p95_ms", "p99_ms"}}, "total_median_ms", "total_p95_ms", "total_p99_ms", ...}``
 with total = evidence + mapping + planning per frame. The first ``--warmup`` frames (default 3;
 they include numba's compile or cache load) are left out of the statistics.
 
@@ -56,7 +56,8 @@ import numpy as np
 
 
 def _percentiles(ms: np.ndarray) -> dict:
-    return {"median_ms": round(float(np.median(ms)), 3), "p95_ms": round(float(np.percentile(ms, 95)), 3)}
+    return {"median_ms": round(float(np.median(ms)), 3), "p95_ms": round(float(np.percentile(ms, 95)), 3),
+            "p99_ms": round(float(np.percentile(ms, 99)), 3)}
 
 
 def run(frames: dict, size_cells: int = 1000, warmup: int = 3, clock: str = "wall") -> dict:
@@ -118,6 +119,7 @@ def run(frames: dict, size_cells: int = 1000, warmup: int = 3, clock: str = "wal
         "stages": {k: _percentiles(v) for k, v in ms.items()},
         "total_median_ms": round(float(np.median(total)), 3),
         "total_p95_ms": round(float(np.percentile(total, 95)), 3),
+        "total_p99_ms": round(float(np.percentile(total, 99)), 3),
         "image": [int(cam.height), int(cam.width)],
         "size_cells": int(size_cells),
         "clock": clock,
@@ -190,11 +192,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     out = run(frames, size_cells=args.size_cells, warmup=args.warmup, clock=args.clock)
-    print(f"{'stage':<10} {'median ms':>10} {'p95 ms':>10}   ({out['frames']} frames, {out['image'][1]}x{out['image'][0]}, "
+    print(f"{'stage':<10} {'median ms':>10} {'p95 ms':>10} {'p99 ms':>10}   ({out['frames']} frames, {out['image'][1]}x{out['image'][0]}, "
           f"{out['size_cells']}^2 cells, {out['clock']} clock)")
     for k, v in out["stages"].items():
-        print(f"{k:<10} {v['median_ms']:>10.2f} {v['p95_ms']:>10.2f}")
-    print(f"{'total':<10} {out['total_median_ms']:>10.2f} {out['total_p95_ms']:>10.2f}")
+        print(f"{k:<10} {v['median_ms']:>10.2f} {v['p95_ms']:>10.2f} {v['p99_ms']:>10.2f}")
+    print(f"{'total':<10} {out['total_median_ms']:>10.2f} {out['total_p95_ms']:>10.2f} {out['total_p99_ms']:>10.2f}")
     if "note" in out:
         print(f"note: {out['note']}")
     print(json.dumps(out))

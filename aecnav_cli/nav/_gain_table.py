@@ -441,6 +441,7 @@ class GainTable:
         """Forget everything (a new episode)."""
         _forget_all(self._slot, self._counters)
         self._maps, self._version, self._rays = None, None, None
+        self._last = None  # (viewpoints, offsets, G) of the last call
 
     @property
     def casts(self) -> int:
@@ -463,8 +464,9 @@ class GainTable:
         if rays != self._rays:
             self.reset()
             self._rays = rays
-        self.expire(maps)
-        if self._vstamp_id + 3 * len(vps) + 1 >= np.iinfo(np.int32).max:  # at most three casts per viewpoint
+        if not self.expire(maps) and self._last is not None and self._last[0] is vps and self._last[1] is v_off:
+            return self._last[2].copy()  # the explorer's kept viewpoints, and no cell changed: the same G
+        if self._vstamp_id + 9 * len(vps) + 1 >= np.iinfo(np.int32).max:  # at most three casts per viewpoint, three tries
             self._vstamp.fill(0)
             self._vstamp_id = 0
         n_f = len(v_off) - 1
@@ -475,16 +477,19 @@ class GainTable:
             self._keys, self._slot, self._pool, self._rec, self._members, self._rec_cells, self._counters,
         )
         self._vstamp_id += int(used) + 1
+        self._last = (vps, v_off, gains.copy())
         return gains
 
-    def expire(self, maps) -> None:
+    def expire(self, maps) -> bool:
         """Drop the entries a change since the last call can have changed: those whose rays can reach a
         cell that was explored and changed its obstacle state (all near the changed box of a version
-        that does not list those cells), and those listing a cell that is no longer unknown."""
+        that does not list those cells), and those listing a cell that is no longer unknown. Returns
+        whether any explored or obstacle cell may have changed."""
         changed = changes_since(maps.change_log, self._version) if self._maps is maps else None
         log = maps.reblock_log
         if changed is None or not log or log[0][0] > self._version + 1:
             _forget_all(self._slot, self._counters)
+            self._last = None
         else:
             boxes = dict((v, b) for v, b in maps.change_log if v > self._version)
             listed = [cells for v, cells in log if v > self._version and cells is not None and len(cells)]
@@ -498,3 +503,4 @@ class GainTable:
                 verify_viewpoints(self._slot, self._pool, maps.explored.reshape(-1), maps.obstacles.reshape(-1),
                                   np.asarray(changed, np.int64).reshape(-1, 4))
         self._maps, self._version = maps, maps.version
+        return changed != []

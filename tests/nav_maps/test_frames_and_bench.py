@@ -73,7 +73,7 @@ def test_benchmark_replays_any_valid_file_and_ends_with_a_json_line(tmp_path, ca
     out = json.loads(last)
     assert out["frames"] == 8 and set(out["stages"]) == {"evidence", "mapping", "planning"}
     for v in out["stages"].values():
-        assert 0 <= v["median_ms"] <= v["p95_ms"]
+        assert 0 <= v["median_ms"] <= v["p95_ms"] <= v["p99_ms"]
     assert out["total_median_ms"] > 0
 
 
