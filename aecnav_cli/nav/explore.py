@@ -3,9 +3,9 @@
 For every frontier segment f (explored free cells 4-adjacent to unknown cells, grouped 8-connected,
 at least ``min_frontier_cells``, long ones split into pieces within ``segment_radius``): one
 shortest-path search from the agent on the navigable grid gives the path pi(f); viewpoints every
-``viewpoint_stride`` along it look along the path tangent (the last one toward nearby unknown
-cells); fan rays from each viewpoint give G(f), the number of distinct unknown cells they would
-reveal; C(f) is the path length in metres and S(f) the value map read within ``semantic_radius``
+``viewpoint_stride`` along it (counted back from its end) look along the path tangent (the last one,
+at the end, toward nearby unknown cells); fan rays from each viewpoint give G(f), the number of
+distinct unknown cells they would reveal; C(f) is the path length in metres and S(f) the value map read within ``semantic_radius``
 of the frontier's target cell (``semantic_readout``: median of the seen cells as VLFM, or max).
 U(f) = S~ + lambda_info G~ - lambda_dist C~, with G~ and C~ min-max normalised over the current
 frontier set and S~ ``floored`` (its range floored at the value map's spread) or ``minmax``.
@@ -13,10 +13,13 @@ Rules the paper leaves open, each with a setting that turns it off: unknown pock
 ``min_pocket_area`` make no frontier; a frontier with G(f) = 0 is not a candidate
 (``drop_zero_gain``); the choice is sticky (``switch_margin``, ``switch_calls``); a target the
 agent stands on is blacklisted (``blacklist_reached``); targets that never get closer are given
-up (``patience_calls``). The per-frontier work is compiled (`_frontier_detect`, `_frontier_kernels`); G and the value
-map's spread are reused between calls where the maps did not change (`_explore_cache`), and after a
-frame that changed no explored or obstacle cell from the same start cell, the frontiers, paths and
-viewpoints of the last call are reused whole (only S and the choice are recomputed).
+up (``patience_calls``). The per-frontier work is compiled (`_frontier_detect`, `_frontier_kernels`); each
+viewpoint's rays are cast once and kept while nothing they read changed (`_gain_table`: viewpoints are
+counted back from the frontier end, ``viewpoint_anchor``, so that they stay put as the agent moves); the
+value map's spread and the end viewpoints' headings are kept where their cells did not change
+(`_explore_cache`), and a long segment's split by its cells; and after a frame that changed no explored or obstacle cell from the same
+start cell, the frontiers, paths and viewpoints of the last call are reused whole (only S and the choice
+are recomputed).
 All work is done on the bounding box of known cells."""
 
 from __future__ import annotations

@@ -252,3 +252,44 @@ def test_a_frame_that_changed_no_cell_reuses_the_paths_and_frontiers_and_a_chang
     assert maps.change_log[-1][1] != ()
     ex.best_frontier(maps, xy, 0.0)
     assert (len(searches), len(detections)) == (2, 3)  # the fresh explorer detected, but its search came from the cache
+
+
+def _viewpoints_by_target(ex):
+    return {tuple(f.target_cell): f.viewpoints.tobytes() for f in ex.frontiers}
+
+
+def test_an_end_heading_cut_by_the_crop_edge_is_read_again_once_the_crop_grows():
+    """The last viewpoint faces the unknown cells within 1.5 m of the end, counted inside the known
+    crop. An end whose square the crop's edge cuts must not be kept: once the crop grows (a frame far
+    away), the same square holds more unknown cells and the heading turns."""
+    n = 400
+    explored, obstacles = np.zeros((n, n), bool), np.zeros((n, n), bool)
+    explored[150:251, 150:201] = True  # a room whose west and north sides are open (unknown beyond)
+    maps = hand_maps(explored, obstacles)
+    maps.bounds = (140, 260, 145, 260)  # the crop: the west edge 5 cells past the room, the rest farther
+    maps.touch()
+    xy = agent_xy(maps, (200, 175))
+    ex = Explorer(ExploreConfig(), MapConfig(size_cells=n))
+    ex.best_frontier(maps, xy, 0.0)
+    before = _viewpoints_by_target(ex)
+    maps.bounds = (100, 260, 100, 260)  # a frame far away grew the crop; nothing near the room changed
+    maps.explored[100:102, 300:302] = True
+    maps.touch((100, 102, 300, 302), None, np.zeros((0, 2), np.int64))
+    ex.best_frontier(maps, xy, 0.0)
+    fresh = Explorer(ExploreConfig(), MapConfig(size_cells=n))
+    fresh.best_frontier(maps, xy, 0.0)
+    assert _viewpoints_by_target(ex) == _viewpoints_by_target(fresh)
+    assert _viewpoints_by_target(ex) != before  # the crop's growth turned some end viewpoint
+
+
+def test_a_segment_is_split_the_same_wherever_the_crop_starts():
+    from aecnav_cli.nav.explore import split_segment
+
+    rng = np.random.default_rng(0)
+    seg = np.unique(np.stack([rng.integers(300, 340, 200), rng.integers(500, 520, 200)], 1), axis=0)
+    ex = Explorer(ExploreConfig(), MapConfig(size_cells=1000))
+    want = [p.tolist() for p in split_segment(seg.astype(np.int64), 20.0)]
+    for origin in ((0, 0), (250, 480), (299, 7)):
+        got = ex._split(seg - origin, origin, 20.0)
+        assert [(p + origin).tolist() for p in got] == want
+    assert len(want) > 1 and len(ex._splits) == 1  # one entry: the same segment in global cells
