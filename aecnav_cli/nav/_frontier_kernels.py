@@ -16,7 +16,7 @@ import math
 import numba as nb
 import numpy as np
 
-from aecnav_cli.nav._grid_kernels import STRAIGHT_COST, walk_back
+from aecnav_cli.nav._grid_kernels import STRAIGHT_COST
 
 
 
@@ -114,12 +114,22 @@ def _searchsorted_left(s, x):
 
 @nb.njit(cache=True, nogil=True)
 def _arc(path, cell_m):
-    """(P,) cumulative arc length in metres along ``path`` ((P, 2) cells), 0 at its first cell."""
+    """(P,) cumulative arc length in metres along ``path`` ((P, 2) cells, 8-connected), 0 at its first
+    cell. A step is 1 or sqrt(2), the values math.hypot gives for it, to the bit."""
     p = path.shape[0]
     s = np.zeros(p)
     acc = 0.0
+    diag = math.sqrt(2.0)
     for i in range(1, p):
-        acc += math.hypot(float(path[i, 0] - path[i - 1, 0]), float(path[i, 1] - path[i - 1, 1]))
+        dr = path[i, 0] - path[i - 1, 0]
+        dc = path[i, 1] - path[i - 1, 1]
+        if abs(dr) <= 1 and abs(dc) <= 1:
+            if dr != 0 and dc != 0:
+                acc += diag
+            elif dr != 0 or dc != 0:
+                acc += 1.0
+        else:
+            acc += math.hypot(float(dr), float(dc))
         s[i] = acc
     for i in range(p):
         s[i] *= cell_m
@@ -153,14 +163,13 @@ def _viewpoints_from_agent(path, cell_m, stride_m, tangent_half_m):
 
 
 @nb.njit(cache=True, nogil=True)
-def _viewpoints_from_end(path, cell_m, stride_m, tangent_half_m):
+def _viewpoints_from_end(back, cell_m, stride_m, tangent_half_m):
     """Viewpoints at the end and every stride_m of arc back toward the agent (short of the agent's
-    own cell), each facing the path tangent (agent to end) over tangent_half_m either side. The arc
-    is measured from the end, so a viewpoint depends only on the path from it to the end (and its
-    tangent window): where the path's tail stays as the agent moves, so do its viewpoints. (V, 3),
-    agent first."""
-    p = path.shape[0]
-    back = path[::-1].copy()
+    own cell), each facing the path tangent (agent to end) over tangent_half_m either side; ``back``
+    is the path end first. The arc is measured from the end, so a viewpoint depends only on the path
+    from it to the end (and its tangent window): where the path's tail stays as the agent moves, so
+    do its viewpoints. (V, 3), agent first."""
+    p = back.shape[0]
     s = _arc(back, cell_m)
     total = s[p - 1]
     n_marks = 1
@@ -228,18 +237,40 @@ def paths_and_viewpoints(parent, dist, targets, explored, cell_m, stride_m, tang
     ``cost_m`` (F,) float64 (path length by the field's costs).
     """
     n_f = targets.shape[0]
+    h, w = parent.shape
     path_off = np.zeros(n_f + 1, np.int64)
     vp_off = np.zeros(n_f + 1, np.int64)
     cost = np.zeros(n_f)
-    plist = []
-    vlist = []
+    back = np.empty((1024, 2), np.int32)  # the path being walked, end first
+    paths = np.empty((4096, 2), np.int32)
+    vps = np.empty((1024, 3))
     for f in range(n_f):
         tr, tc = targets[f, 0], targets[f, 1]
-        path = walk_back(parent, tr, tc)
-        p = path.shape[0]
+        p = 0
+        idx = tr * w + tc
+        while idx >= 0 and p <= h * w:  # as walk_back: parent pointers from the target to the start
+            if p == back.shape[0]:
+                grown = np.empty((2 * p, 2), np.int32)
+                grown[:p] = back
+                back = grown
+            r = idx // w
+            c = idx - r * w
+            back[p, 0] = r
+            back[p, 1] = c
+            p += 1
+            idx = parent[r, c]
+        o = path_off[f]
+        if o + p > paths.shape[0]:
+            grown = np.empty((2 * (o + p), 2), np.int32)
+            grown[:o] = paths[:o]
+            paths = grown
+        for i in range(p):
+            paths[o + i, 0] = back[p - 1 - i, 0]
+            paths[o + i, 1] = back[p - 1 - i, 1]
+        path = paths[o:o + p]
         cost[f] = float(dist[tr, tc]) / STRAIGHT_COST * cell_m
         if from_end:
-            vp = _viewpoints_from_end(path, cell_m, stride_m, tangent_half_m)
+            vp = _viewpoints_from_end(back[:p], cell_m, stride_m, tangent_half_m)
         else:
             vp = _viewpoints_from_agent(path, cell_m, stride_m, tangent_half_m)
         v = vp.shape[0]
@@ -247,15 +278,16 @@ def paths_and_viewpoints(parent, dist, targets, explored, cell_m, stride_m, tang
             end_look[f] = end_heading(explored, path[p - 1, 0], path[p - 1, 1], end_k)
         if not math.isnan(end_look[f]):
             vp[v - 1, 2] = end_look[f]
-        plist.append(path)
-        vlist.append(vp)
-        path_off[f + 1] = path_off[f] + p
-        vp_off[f + 1] = vp_off[f] + v
-    paths = np.empty((path_off[n_f], 2), np.int32)
-    vps = np.empty((vp_off[n_f], 3))
-    for f in range(n_f):
-        paths[path_off[f] : path_off[f + 1]] = plist[f]
-        vps[vp_off[f] : vp_off[f + 1]] = vlist[f]
+        q = vp_off[f]
+        if q + v > vps.shape[0]:
+            grown3 = np.empty((2 * (q + v), 3))
+            grown3[:q] = vps[:q]
+            vps = grown3
+        vps[q:q + v] = vp
+        path_off[f + 1] = o + p
+        vp_off[f + 1] = q + v
+    paths = paths[:path_off[n_f]].copy()
+    vps = vps[:vp_off[n_f]].copy()
     return paths, path_off, vps, vp_off, cost
 
 
