@@ -198,31 +198,19 @@ def _resolve(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps
 
 
 @nb.njit(cache=True, nogil=True)
-def _count_direct(explored, obstacles, vps, a, b, n_rays, start, step_rad, n_steps, stamp, sid):
-    """The distinct unknown cells the fans of viewpoints a..b see, cast without the table."""
-    h, w = explored.shape
+def _count_direct(explored, obstacles, vps, a, b, n_rays, start, step_rad, n_steps, vstamp, vid0, stamp, sid):
+    """The distinct unknown cells the fans of viewpoints a..b see, cast without the table. Returns
+    (the count, vstamp ids used)."""
+    scratch = np.empty(n_rays * n_steps, np.int32)  # a fan never lists more cells than it has samples
     count = 0
     for v in range(a, b):
-        r0 = vps[v, 0] + 0.5
-        c0 = vps[v, 1] + 0.5
-        for k in range(n_rays):
-            ang = vps[v, 2] + start + k * step_rad
-            dr = math.sin(ang)
-            dc = math.cos(ang)
-            last_r, last_c = -1, -1
-            for s in range(1, n_steps):
-                t = 0.5 * s
-                r = int(math.floor(r0 + t * dr))
-                c = int(math.floor(c0 + t * dc))
-                if r == last_r and c == last_c:
-                    continue
-                last_r, last_c = r, c
-                if r < 0 or r >= h or c < 0 or c >= w or obstacles[r, c]:
-                    break
-                if not explored[r, c] and stamp[r * w + c] != sid:
-                    stamp[r * w + c] = sid
-                    count += 1
-    return count
+        top, _ = _cast_one(explored, obstacles, vps[v, 0], vps[v, 1], vps[v, 2], n_rays, start, step_rad, n_steps,
+                           vstamp, vid0 + v - a, scratch, 0)
+        for j in range(top):
+            if stamp[scratch[j]] != sid:
+                stamp[scratch[j]] = sid
+                count += 1
+    return count, b - a
 
 
 @nb.njit(cache=True, nogil=True)
@@ -258,7 +246,9 @@ def viewpoint_gains(explored, obstacles, vps, v_off, agent_rc, tail_cells, half_
             if counters[EPOCH] == epoch:
                 break
         else:  # one frontier's lists do not fit the table: count them without it
-            out[f] = _count_direct(explored, obstacles, vps, a, b, n_rays, start, step_rad, n_steps, stamp, stamp_id0 + f)
+            out[f], used = _count_direct(explored, obstacles, vps, a, b, n_rays, start, step_rad, n_steps, vstamp, vid,
+                                         stamp, stamp_id0 + f)
+            vid += used
             continue
         sid = stamp_id0 + f
         count = 0
@@ -466,7 +456,7 @@ class GainTable:
             self._rays = rays
         if not self.expire(maps) and self._last is not None and self._last[0] is vps and self._last[1] is v_off:
             return self._last[2].copy()  # the explorer's kept viewpoints, and no cell changed: the same G
-        if self._vstamp_id + 9 * len(vps) + 1 >= np.iinfo(np.int32).max:  # at most three casts per viewpoint, three tries
+        if self._vstamp_id + 10 * len(vps) + 1 >= np.iinfo(np.int32).max:  # three casts per viewpoint, three tries, one direct count
             self._vstamp.fill(0)
             self._vstamp_id = 0
         n_f = len(v_off) - 1
