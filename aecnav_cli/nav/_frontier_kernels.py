@@ -137,6 +137,27 @@ def _arc(path, cell_m):
 
 
 @nb.njit(cache=True, nogil=True)
+def _face(cells, s, idx, tangent_half_m, backward):
+    """Viewpoints at ``cells[idx]`` ((P, 2) path cells, s their arc lengths, idx sorted), each facing
+    the path tangent over tangent_half_m either side: toward the higher indices, or the lower ones
+    when ``backward`` (cells end first). (V, 3) (row, col, heading), agent first."""
+    p = cells.shape[0]
+    v = idx.shape[0]
+    vp = np.empty((v, 3))
+    for j in range(v):
+        lo = _searchsorted_left(s, s[idx[j]] - tangent_half_m)
+        hi = min(_searchsorted_left(s, s[idx[j]] + tangent_half_m), p - 1)
+        o = v - 1 - j if backward else j
+        vp[o, 0] = cells[idx[j], 0]
+        vp[o, 1] = cells[idx[j], 1]
+        if backward:
+            vp[o, 2] = math.atan2(float(cells[lo, 0] - cells[hi, 0]), float(cells[lo, 1] - cells[hi, 1]))
+        else:
+            vp[o, 2] = math.atan2(float(cells[hi, 0] - cells[lo, 0]), float(cells[hi, 1] - cells[lo, 1]))
+    return vp
+
+
+@nb.njit(cache=True, nogil=True)
 def _viewpoints_from_agent(path, cell_m, stride_m, tangent_half_m):
     """Viewpoints every stride_m of arc from the agent (the path's first cell, itself not one) and at
     the end; each faces the path tangent over tangent_half_m either side. (V, 3), agent first."""
@@ -150,16 +171,7 @@ def _viewpoints_from_agent(path, cell_m, stride_m, tangent_half_m):
     for m in range(n_marks):
         idx[m] = _searchsorted_left(s, stride_m + m * stride_m)
     idx[n_marks] = p - 1
-    idx = np.unique(idx)
-    v = idx.shape[0]
-    vp = np.empty((v, 3))
-    for j in range(v):
-        lo = _searchsorted_left(s, s[idx[j]] - tangent_half_m)
-        hi = min(_searchsorted_left(s, s[idx[j]] + tangent_half_m), p - 1)
-        vp[j, 0] = path[idx[j], 0]
-        vp[j, 1] = path[idx[j], 1]
-        vp[j, 2] = math.atan2(float(path[hi, 0] - path[lo, 0]), float(path[hi, 1] - path[lo, 1]))
-    return vp
+    return _face(path, s, np.unique(idx), tangent_half_m, False)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -178,17 +190,7 @@ def _viewpoints_from_end(back, cell_m, stride_m, tangent_half_m):
     idx = np.empty(n_marks, np.int64)
     for m in range(n_marks):
         idx[m] = _searchsorted_left(s, m * stride_m)
-    idx = np.unique(idx)
-    v = idx.shape[0]
-    vp = np.empty((v, 3))
-    for j in range(v):
-        lo = _searchsorted_left(s, s[idx[j]] - tangent_half_m)
-        hi = min(_searchsorted_left(s, s[idx[j]] + tangent_half_m), p - 1)
-        o = v - 1 - j  # agent first, as from the agent
-        vp[o, 0] = back[idx[j], 0]
-        vp[o, 1] = back[idx[j], 1]
-        vp[o, 2] = math.atan2(float(back[lo, 0] - back[hi, 0]), float(back[lo, 1] - back[hi, 1]))
-    return vp
+    return _face(back, s, np.unique(idx), tangent_half_m, True)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -292,6 +294,47 @@ def paths_and_viewpoints(parent, dist, targets, explored, cell_m, stride_m, tang
 
 
 @nb.njit(cache=True, nogil=True)
+def cast_fan(explored, obstacles, r0f, c0f, heading, n_rays, start, step_rad, n_steps, vstamp, vid, pool, top):
+    """Append the unknown cells the fan of ``n_rays`` rays from one viewpoint (cell r0f, c0f; rays at
+    heading + start + k * step_rad, sampled every half cell for n_steps - 1 samples, through free and
+    unknown cells, stopping at a known obstacle) sees to ``pool[top:]``, as flat indices, each cell
+    once: a cell whose flat ``vstamp`` entry is ``vid`` is skipped, and a listed one gets it. Returns (the new top, or -1 when the pool is full; the farthest distance, cells,
+    any ray sampled)."""
+    h, w = explored.shape
+    r0 = r0f + 0.5
+    c0 = c0f + 0.5
+    n = top
+    far = 0.0
+    for k in range(n_rays):
+        a = heading + start + k * step_rad
+        dr = math.sin(a)
+        dc = math.cos(a)
+        last_r, last_c = -1, -1
+        for s in range(1, n_steps):
+            t = 0.5 * s
+            if t > far:
+                far = t
+            r = int(math.floor(r0 + t * dr))
+            c = int(math.floor(c0 + t * dc))
+            if r == last_r and c == last_c:
+                continue
+            last_r, last_c = r, c
+            if r < 0 or r >= h or c < 0 or c >= w:
+                break
+            if obstacles[r, c]:
+                break
+            if not explored[r, c]:
+                j = r * w + c
+                if vstamp[j] != vid:
+                    vstamp[j] = vid
+                    if n >= pool.shape[0]:
+                        return -1, far
+                    pool[n] = j
+                    n += 1
+    return n, far
+
+
+@nb.njit(cache=True, nogil=True)
 def path_gains_fast(explored, obstacles, viewpoints, offsets, half_fov_rad, step_rad, range_cells, stamp, stamp_id0):
     """G(f) (paper Eq. 9) for many frontiers in one call: distinct currently-unknown cells seen by fan
     rays from every viewpoint of each frontier's path.
@@ -299,43 +342,23 @@ def path_gains_fast(explored, obstacles, viewpoints, offsets, half_fov_rad, step
     explored, obstacles: (H, W) bool; viewpoints: (V, 3) float (row, col, heading_rad) in these
     cells, frontier i owning ``viewpoints[offsets[i]:offsets[i + 1]]``; rays every ``step_rad`` over
     [-half_fov, +half_fov] out to ``range_cells``, sampled every half cell, pass free and unknown
-    cells and stop at a known obstacle. stamp: (H, W) int32 scratch; frontier i counts a cell once
-    under stamp id ``stamp_id0 + i`` (fresh ids, so no clearing). Each cell a ray passes is read
-    once: the half-cell samples fall twice in most cells, and the second read could change nothing.
-    Returns (F,) int64.
+    cells and stop at a known obstacle (`cast_fan`). stamp: (H, W) int32 scratch, C-contiguous;
+    frontier i counts a cell once under stamp id ``stamp_id0 + i`` (fresh ids, so no clearing).
+    Returns (F,) int64. (The explorer counts the same from its table of viewpoints, `_gain_table`.)
     """
-    h, w = explored.shape
     n_rays = int(math.floor(2.0 * half_fov_rad / step_rad + 1e-6)) + 1
     start = -0.5 * (n_rays - 1) * step_rad
     n_steps = int(range_cells * 2.0) + 1
     n_f = offsets.shape[0] - 1
     out = np.zeros(n_f, np.int64)
+    flat = stamp.reshape(-1)
+    scratch = np.empty(n_rays * n_steps, np.int32)  # a fan never lists more cells than it has samples
     for f in range(n_f):
-        sid = stamp_id0 + f
-        count = 0
         for v in range(offsets[f], offsets[f + 1]):
-            r0 = viewpoints[v, 0] + 0.5
-            c0 = viewpoints[v, 1] + 0.5
-            for k in range(n_rays):
-                a = viewpoints[v, 2] + start + k * step_rad
-                dr = math.sin(a)
-                dc = math.cos(a)
-                last_r, last_c = -1, -1
-                for s in range(1, n_steps):
-                    t = 0.5 * s
-                    r = int(math.floor(r0 + t * dr))
-                    c = int(math.floor(c0 + t * dc))
-                    if r == last_r and c == last_c:
-                        continue
-                    last_r, last_c = r, c
-                    if r < 0 or r >= h or c < 0 or c >= w:
-                        break
-                    if obstacles[r, c]:
-                        break
-                    if not explored[r, c] and stamp[r, c] != sid:
-                        stamp[r, c] = sid
-                        count += 1
-        out[f] = count
+            # the frontier's stamp id as the fan's: only cells no earlier viewpoint of it saw are listed
+            top, _ = cast_fan(explored, obstacles, viewpoints[v, 0], viewpoints[v, 1], viewpoints[v, 2], n_rays, start, step_rad,
+                              n_steps, flat, stamp_id0 + f, scratch, 0)
+            out[f] += top
     return out
 
 

@@ -1,6 +1,6 @@
 """G(f) from a table of viewpoints, so that the explorer's rays follow what changed.
 
-Each viewpoint's fan (`_frontier_kernels.path_gains_fast`'s rays, sample for sample) is cast once,
+Each viewpoint's fan (`_frontier_kernels.cast_fan`, the rays of `path_gains_fast`) is cast once,
 and the distinct unknown cells it sees are kept as a list of flat cell indices in a pool, keyed by
 the viewpoint (row, col, heading). G(f), the size of the union of its viewpoints' lists, is then the
 count a fresh cast of all of them gives.
@@ -26,6 +26,7 @@ import numba as nb
 import numpy as np
 
 from aecnav_cli.nav._explore_cache import changes_since
+from aecnav_cli.nav._frontier_kernels import cast_fan
 
 G_TABLE_SLOTS = 1 << 16
 """Viewpoints the table has slots for (a power of two; kept under 5/8 full)."""
@@ -60,45 +61,6 @@ def _slot_of(keys, slot, r, c, hd):
             free = i
         i = (i + 1) & mask
     return -1, (i if free < 0 else free)
-
-
-@nb.njit(cache=True, nogil=True)
-def _cast_one(explored, obstacles, r0f, c0f, heading, n_rays, start, step_rad, n_steps, vstamp, vid, pool, top):
-    """Append the distinct unknown cells the fan from one viewpoint sees (flat indices) to
-    ``pool[top:]``. Returns (the new top, or -1 when the pool is full; the farthest distance, cells,
-    any ray sampled)."""
-    h, w = explored.shape
-    r0 = r0f + 0.5
-    c0 = c0f + 0.5
-    n = top
-    far = 0.0
-    for k in range(n_rays):
-        a = heading + start + k * step_rad
-        dr = math.sin(a)
-        dc = math.cos(a)
-        last_r, last_c = -1, -1
-        for s in range(1, n_steps):
-            t = 0.5 * s
-            if t > far:
-                far = t
-            r = int(math.floor(r0 + t * dr))
-            c = int(math.floor(c0 + t * dc))
-            if r == last_r and c == last_c:
-                continue
-            last_r, last_c = r, c
-            if r < 0 or r >= h or c < 0 or c >= w:
-                break
-            if obstacles[r, c]:
-                break
-            if not explored[r, c]:
-                j = r * w + c
-                if vstamp[j] != vid:
-                    vstamp[j] = vid
-                    if n >= pool.shape[0]:
-                        return -1, far
-                    pool[n] = j
-                    n += 1
-    return n, far
 
 
 @nb.njit(cache=True, nogil=True)
@@ -165,17 +127,17 @@ def _resolve(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps
         _compact(keys, slot, pool, counters)
         _, free = _slot_of(keys, slot, r, c, hd)
     used = 1
-    top, far = _cast_one(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps, vstamp, vid0, pool, counters[TOP])
+    top, far = cast_fan(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps, vstamp, vid0, pool, counters[TOP])
     if top < 0:  # the pool is full: close its gaps (or start afresh) and cast again
         _compact(keys, slot, pool, counters)
         _, free = _slot_of(keys, slot, r, c, hd)
         used += 1
-        top, far = _cast_one(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps, vstamp, vid0 + 1, pool, counters[TOP])
+        top, far = cast_fan(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps, vstamp, vid0 + 1, pool, counters[TOP])
         if top < 0:
             _forget_all(slot, counters)
             _, free = _slot_of(keys, slot, r, c, hd)
             used += 1
-            top, far = _cast_one(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps, vstamp, vid0 + 2, pool, 0)
+            top, far = cast_fan(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps, vstamp, vid0 + 2, pool, 0)
     s = free
     if slot[s, STATE] == EMPTY:
         counters[USED] += 1
@@ -198,13 +160,29 @@ def _resolve(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps
 
 
 @nb.njit(cache=True, nogil=True)
+def _add_lists(slots, a, b, slot, pool, stamp, sid, skip1, skip2):
+    """Stamp ``sid`` on the cells of the lists of viewpoints a..b (their slots in ``slots``) whose mark
+    is neither skip1 nor skip2; returns how many were not stamped yet."""
+    count = 0
+    for v in range(a, b):
+        s = slots[v]
+        if slot[s, MARK] == skip1 or slot[s, MARK] == skip2:
+            continue
+        for j in range(slot[s, FIRST], slot[s, FIRST] + slot[s, LENGTH]):
+            if stamp[pool[j]] != sid:
+                stamp[pool[j]] = sid
+                count += 1
+    return count
+
+
+@nb.njit(cache=True, nogil=True)
 def _count_direct(explored, obstacles, vps, a, b, n_rays, start, step_rad, n_steps, vstamp, vid0, stamp, sid):
     """The distinct unknown cells the fans of viewpoints a..b see, cast without the table. Returns
     (the count, vstamp ids used)."""
     scratch = np.empty(n_rays * n_steps, np.int32)  # a fan never lists more cells than it has samples
     count = 0
     for v in range(a, b):
-        top, _ = _cast_one(explored, obstacles, vps[v, 0], vps[v, 1], vps[v, 2], n_rays, start, step_rad, n_steps,
+        top, _ = cast_fan(explored, obstacles, vps[v, 0], vps[v, 1], vps[v, 2], n_rays, start, step_rad, n_steps,
                            vstamp, vid0 + v - a, scratch, 0)
         for j in range(top):
             if stamp[scratch[j]] != sid:
@@ -280,17 +258,7 @@ def viewpoint_gains(explored, obstacles, vps, v_off, agent_rc, tail_cells, half_
             c0, nc = rec[rid, 2], rec[rid, 3]
             for j in range(c0, c0 + nc):
                 stamp[rec_cells[j]] = sid
-            count = nc
-            for v in range(a, b):
-                s = slots[v]
-                if slot[s, MARK] == tag + 1:
-                    continue
-                for j in range(slot[s, FIRST], slot[s, FIRST] + slot[s, LENGTH]):
-                    cell = pool[j]
-                    if stamp[cell] != sid:
-                        stamp[cell] = sid
-                        count += 1
-            out[f] = count
+            out[f] = nc + _add_lists(slots, a, b, slot, pool, stamp, sid, tag + 1, tag + 1)
             continue
         # no usable record: count every list, the tail's first, and file the tail's union as the record
         n_tail = 0
@@ -331,16 +299,7 @@ def viewpoint_gains(explored, obstacles, vps, v_off, agent_rc, tail_cells, half_
             counters[REC_TOP] = c_first + count
             counters[N_REC] += 1
             slot[end, RECORD] = rid
-        for v in range(a, b):
-            s = slots[v]
-            if slot[s, MARK] == tag or slot[s, MARK] == tag + 1:
-                continue
-            for j in range(slot[s, FIRST], slot[s, FIRST] + slot[s, LENGTH]):
-                cell = pool[j]
-                if stamp[cell] != sid:
-                    stamp[cell] = sid
-                    count += 1
-        out[f] = count
+        out[f] = count + _add_lists(slots, a, b, slot, pool, stamp, sid, tag, tag + 1)
     return out, vid - vstamp_id0
 
 
