@@ -5,10 +5,12 @@ and the distinct unknown cells it sees are kept as a list of flat cell indices i
 the viewpoint (row, col, heading). G(f), the size of the union of its viewpoints' lists, is then the
 count a fresh cast of all of them gives.
 
-An entry stays while nothing it read can have changed (`GainTable.expire`): explored cells stay
-explored, so outside the boxes of cells that were explored and changed their obstacle state (the
-maps' ``reblock_log``), a change can only turn unknown cells into explored ones, and the entries
-that list none of those are kept as they are.
+An entry stays while nothing it read can have changed (`GainTable.expire`). Explored cells stay
+explored, so apart from the cells that were explored and changed their obstacle state (the maps'
+``reblock_log``), a change can only turn unknown cells into explored ones: an entry is dropped when
+one of its listed cells is no longer unknown, or when a cell that flipped lies in its fan within its
+rays' reach. (A slot probe never runs forever: live and dropped entries together fill at most 5/8
+of the slots before the table is compacted.)
 
 Summing the lists of a long path is itself the cost once the casts are few (a path 20 m long has 27
 viewpoints that each see hundreds of unknown cells), so each frontier also keeps a *record*: the
@@ -65,6 +67,7 @@ def _slot_of(keys, slot, r, c, hd):
 
 @nb.njit(cache=True, nogil=True)
 def _forget_records(slot, counters):
+    """Drop every frontier record (the entries stay)."""
     slot[:, RECORD] = -1
     counters[N_REC] = 0
     counters[MEM_TOP] = 0
@@ -73,6 +76,7 @@ def _forget_records(slot, counters):
 
 @nb.njit(cache=True, nogil=True)
 def _forget_all(slot, counters):
+    """Drop every entry and record; a new epoch (slots resolved before it are stale)."""
     slot[:, STATE] = EMPTY
     counters[EPOCH] += 1
     counters[TOP] = 0
@@ -133,7 +137,7 @@ def _resolve(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps
         _, free = _slot_of(keys, slot, r, c, hd)
         used += 1
         top, far = cast_fan(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps, vstamp, vid0 + 1, pool, counters[TOP])
-        if top < 0:
+        if top < 0:  # an empty pool holds any one fan's list (GainTable sizes it so)
             _forget_all(slot, counters)
             _, free = _slot_of(keys, slot, r, c, hd)
             used += 1
@@ -413,6 +417,9 @@ class GainTable:
         if rays != self._rays:
             self.reset()
             self._rays = rays
+            fan = (int(math.floor(2.0 * rays[0] / rays[1] + 1e-6)) + 1) * (int(rays[2] * 2.0) + 1)
+            if len(self._pool) < fan:  # an empty pool must hold any one fan's list
+                self._pool = np.zeros(fan, np.int32)
         if not self.expire(maps) and self._last is not None and self._last[0] is vps and self._last[1] is v_off:
             return self._last[2].copy()  # the explorer's kept viewpoints, and no cell changed: the same G
         if self._vstamp_id + 10 * len(vps) + 1 >= np.iinfo(np.int32).max:  # three casts per viewpoint, three tries, one direct count

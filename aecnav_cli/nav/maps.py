@@ -113,7 +113,7 @@ class TopDownMaps:
         self.change_log: list[tuple[int, tuple[int, int, int, int] | None]] = []
         """(version, box) per recent version: the half-open (r0, r1, c0, c1) box of the cells whose
         explored or obstacle state that version changed, () for none, None for unknown (anything
-        may have changed). Consumers (the explorer's G cache) reuse what no box touched."""
+        may have changed). Consumers (the explorer's G table) reuse what no box touched."""
         self.value_log: list[tuple[int, tuple[int, int, int, int] | None]] = []
         """(version, box) per recent version, as ``change_log`` but for the value and confidence maps."""
         self.reblock_log: list[tuple[int, np.ndarray | None]] = []
@@ -150,9 +150,9 @@ class TopDownMaps:
         obstacle state changed ((r0, r1, c0, c1), () for none); value_changed: the same for the
         value and confidence maps; None, the default, says anything may have; reblocked: the (K, 2)
         global cells among ``changed`` that were explored before and changed their obstacle state
-        (None, the default: any cell of ``changed``). The shortest paths from the agent are recomputed after any
-        change of explored or obstacle cells (changed not ``()``); a frame that changed none keeps
-        them (navigable follows from those two)."""
+        (None, the default: any cell of ``changed``). The shortest paths from the agent are
+        recomputed after any change of explored or obstacle cells (changed not ``()``); a frame that
+        changed none keeps them (navigable follows from those two)."""
         self.version = getattr(self, "version", 0) + 1
         if changed != ():
             self._paths_cache = None
