@@ -298,8 +298,10 @@ def cast_fan(explored, obstacles, r0f, c0f, heading, n_rays, start, step_rad, n_
     """Append the unknown cells the fan of ``n_rays`` rays from one viewpoint (cell r0f, c0f; rays at
     heading + start + k * step_rad, sampled every half cell for n_steps - 1 samples, through free and
     unknown cells, stopping at a known obstacle) sees to ``pool[top:]``, as flat indices, each cell
-    once: a cell whose flat ``vstamp`` entry is ``vid`` is skipped, and a listed one gets it. Returns (the new top, or -1 when the pool is full; the farthest distance, cells,
-    any ray sampled)."""
+    once: a cell whose flat ``vstamp`` entry is ``vid`` is skipped, and a listed one gets it. Each
+    cell a ray passes is read once: the half-cell samples fall twice in most cells, and the second
+    read could change nothing. Returns (the new top, or -1 when the pool is full; the farthest
+    distance, cells, any ray sampled)."""
     h, w = explored.shape
     r0 = r0f + 0.5
     c0 = c0f + 0.5
