@@ -308,15 +308,20 @@ def viewpoint_gains(explored, obstacles, vps, v_off, agent_rc, tail_cells, half_
 
 
 @nb.njit(cache=True, nogil=True)
+def _meets(slot, i, changed):
+    """Whether entry i's box meets one of ``changed`` ((B, 4) int64 half-open r0, r1, c0, c1)."""
+    for b in range(changed.shape[0]):
+        if changed[b, 0] < slot[i, BOX_R1] and slot[i, BOX_R0] < changed[b, 1] and changed[b, 2] < slot[i, BOX_C1] and slot[i, BOX_C0] < changed[b, 3]:
+            return True
+    return False
+
+
+@nb.njit(cache=True, nogil=True)
 def expire_viewpoints(slot, changed):
     """Drop the live entries whose box meets one of ``changed`` ((B, 4) int64 half-open r0, r1, c0, c1)."""
     for i in range(slot.shape[0]):
-        if slot[i, STATE] != LIVE:
-            continue
-        for b in range(changed.shape[0]):
-            if changed[b, 0] < slot[i, BOX_R1] and slot[i, BOX_R0] < changed[b, 1] and changed[b, 2] < slot[i, BOX_C1] and slot[i, BOX_C0] < changed[b, 3]:
-                slot[i, STATE] = DROPPED
-                break
+        if slot[i, STATE] == LIVE and _meets(slot, i, changed):
+            slot[i, STATE] = DROPPED
 
 
 @nb.njit(cache=True, nogil=True)
@@ -357,14 +362,7 @@ def verify_viewpoints(slot, pool, explored, obstacles, changed):
     drops the entries near a cell that did not): a listed cell was unknown and free then, so it is
     the only kind of cell that can change what the rays see."""
     for i in range(slot.shape[0]):
-        if slot[i, STATE] != LIVE:
-            continue
-        meets = False
-        for b in range(changed.shape[0]):
-            if changed[b, 0] < slot[i, BOX_R1] and slot[i, BOX_R0] < changed[b, 1] and changed[b, 2] < slot[i, BOX_C1] and slot[i, BOX_C0] < changed[b, 3]:
-                meets = True
-                break
-        if not meets:
+        if slot[i, STATE] != LIVE or not _meets(slot, i, changed):
             continue
         for j in range(slot[i, FIRST], slot[i, FIRST] + slot[i, LENGTH]):
             if explored[pool[j]] or obstacles[pool[j]]:
@@ -447,10 +445,10 @@ class GainTable:
             _forget_all(self._slot, self._counters)
             self._last = None
         else:
-            boxes = dict((v, b) for v, b in maps.change_log if v > self._version)
-            listed = [cells for v, cells in log if v > self._version and cells is not None and len(cells)]
-            coarse = [boxes.get(v) for v, cells in log if v > self._version and cells is None]
-            coarse = [b for b in coarse if b]
+            # touch() appends to both logs, so their entries pair up version for version
+            since = [(box, cells) for (v, box), (_, cells) in zip(maps.change_log, log) if v > self._version]
+            listed = [cells for _, cells in since if cells is not None and len(cells)]
+            coarse = [box for box, cells in since if cells is None and box]
             if coarse:
                 expire_viewpoints(self._slot, np.asarray(coarse, np.int64).reshape(-1, 4))
             if listed:
