@@ -45,8 +45,8 @@ MIN_TAIL = 3
 STATE, BOX_R0, BOX_R1, BOX_C0, BOX_C1, FIRST, LENGTH, GEN, RECORD, MARK, STOP = range(11)
 EMPTY, LIVE, DROPPED = 0, 1, 2
 # counters
-TOP, USED, CASTS, HITS, N_REC, MEM_TOP, REC_TOP, REC_HITS, TAG, EPOCH = range(10)
-N_COUNTERS = 10
+TOP, USED, CASTS, HITS, N_REC, MEM_TOP, REC_TOP, REC_HITS, TAG, EPOCH, N_LIVE = range(11)
+N_COUNTERS = 11
 
 
 @nb.njit(cache=True, nogil=True)
@@ -81,11 +81,12 @@ def _forget_all(slot, counters):
     counters[EPOCH] += 1
     counters[TOP] = 0
     counters[USED] = 0
+    counters[N_LIVE] = 0
     _forget_records(slot, counters)
 
 
 @nb.njit(cache=True, nogil=True)
-def _compact(keys, slot, pool, counters):
+def _compact(keys, slot, pool, counters, live_list):
     """Drop the dropped entries and close the pool's gaps (the records go: slots move); when the live
     entries would still fill a quarter of the slots or half the pool, forget everything instead."""
     live = np.flatnonzero(slot[:, STATE] == LIVE)
@@ -112,6 +113,8 @@ def _compact(keys, slot, pool, counters):
         slot[s] = k_slot[n]
         slot[s, FIRST] = o
         o += k_slot[n, LENGTH]
+        live_list[n] = s
+    counters[N_LIVE] = live.shape[0]
     counters[TOP] = total
     counters[USED] = live.shape[0]
     counters[EPOCH] += 1
@@ -119,7 +122,8 @@ def _compact(keys, slot, pool, counters):
 
 
 @nb.njit(cache=True, nogil=True)
-def _resolve(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps, reach, vstamp, vid0, keys, slot, pool, counters):
+def _resolve(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps, reach, vstamp, vid0, keys, slot, pool, counters,
+             live_list):
     """The slot of one viewpoint, cast and filed when the table does not hold it. Returns (slot,
     vstamp ids used)."""
     r, c = int(r0f), int(c0f)
@@ -128,12 +132,12 @@ def _resolve(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps
         counters[HITS] += 1
         return s, 0
     if counters[USED] + 1 > (slot.shape[0] * 5) // 8:
-        _compact(keys, slot, pool, counters)
+        _compact(keys, slot, pool, counters, live_list)
         _, free = _slot_of(keys, slot, r, c, hd)
     used = 1
     top, far = cast_fan(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps, vstamp, vid0, pool, counters[TOP])
     if top < 0:  # the pool is full: close its gaps (or start afresh) and cast again
-        _compact(keys, slot, pool, counters)
+        _compact(keys, slot, pool, counters, live_list)
         _, free = _slot_of(keys, slot, r, c, hd)
         used += 1
         top, far = cast_fan(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps, vstamp, vid0 + 1, pool, counters[TOP])
@@ -149,6 +153,8 @@ def _resolve(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps
     keys[s, 1] = c
     keys[s, 2] = hd
     slot[s, STATE] = LIVE
+    live_list[counters[N_LIVE]] = s  # a free slot is never listed: entries leave the list as they are dropped
+    counters[N_LIVE] += 1
     slot[s, BOX_R0] = r - reach
     slot[s, BOX_R1] = r + reach + 1
     slot[s, BOX_C0] = c - reach
@@ -197,14 +203,15 @@ def _count_direct(explored, obstacles, vps, a, b, n_rays, start, step_rad, n_ste
 
 @nb.njit(cache=True, nogil=True)
 def viewpoint_gains(explored, obstacles, vps, v_off, agent_rc, tail_cells, half_fov_rad, step_rad, range_cells, reach,
-                    stamp, stamp_id0, vstamp, vstamp_id0, keys, slot, pool, rec, members, rec_cells, counters):
+                    stamp, stamp_id0, vstamp, vstamp_id0, keys, slot, pool, rec, members, rec_cells, counters, live_list):
     """G(f) of frontier i from the viewpoints ``vps[v_off[i]:v_off[i + 1]]`` ((V, 3) float, row, col,
     heading), the last one its end. agent_rc: (2,) int; a viewpoint farther than ``tail_cells``
     (Chebyshev) from it is in the frontier's tail. stamp, vstamp: flat int32 scratch the size of the
     map; frontier i counts under stamp id ``stamp_id0 + i``, casts dedup under fresh vstamp ids from
     ``vstamp_id0`` (no clearing). reach: the half-side (cells) of the box a viewpoint's rays can read.
     rec: (R, 4) int64 records (first member, members, first cell, cells); members: (M, 2) int64
-    (slot, generation); rec_cells: int32 pool. Returns (G (F,) int64, vstamp ids used)."""
+    (slot, generation); rec_cells: int32 pool; live_list: (S,) int64, the live slots (the first
+    ``counters[N_LIVE]``). Returns (G (F,) int64, vstamp ids used)."""
     n_rays = int(math.floor(2.0 * half_fov_rad / step_rad + 1e-6)) + 1
     start = -0.5 * (n_rays - 1) * step_rad
     n_steps = int(range_cells * 2.0) + 1
@@ -222,7 +229,7 @@ def viewpoint_gains(explored, obstacles, vps, v_off, agent_rc, tail_cells, half_
             epoch = counters[EPOCH]
             for v in range(a, b):
                 s, used = _resolve(explored, obstacles, vps[v, 0], vps[v, 1], vps[v, 2], n_rays, start, step_rad, n_steps, reach,
-                                   vstamp, vid, keys, slot, pool, counters)
+                                   vstamp, vid, keys, slot, pool, counters, live_list)
                 slots[v] = s
                 vid += used
             if counters[EPOCH] == epoch:
@@ -317,57 +324,84 @@ def _meets(slot, i, changed):
 
 
 @nb.njit(cache=True, nogil=True)
-def expire_viewpoints(slot, changed):
-    """Drop the live entries whose box meets one of ``changed`` ((B, 4) int64 half-open r0, r1, c0, c1)."""
-    for i in range(slot.shape[0]):
-        if slot[i, STATE] == LIVE and _meets(slot, i, changed):
-            slot[i, STATE] = DROPPED
+def _keep(slot, live_list, n, i):
+    """Write slot i back at position n of the live list if it is still live; returns the next position."""
+    if slot[i, STATE] == LIVE:
+        live_list[n] = i
+        return n + 1
+    return n
 
 
 @nb.njit(cache=True, nogil=True)
-def expire_near_cells(keys, slot, cells, half_fov_rad, step_rad):
+def expire_viewpoints(slot, changed, live_list, counters):
+    """Drop the live entries whose box meets one of ``changed`` ((B, 4) int64 half-open r0, r1, c0, c1).
+    The expiries walk the live list (`viewpoint_gains`), not every slot, and close it over the entries
+    they drop."""
+    n = 0
+    for q in range(counters[N_LIVE]):
+        i = live_list[q]
+        if _meets(slot, i, changed):
+            slot[i, STATE] = DROPPED
+        n = _keep(slot, live_list, n, i)
+    counters[N_LIVE] = n
+
+
+@nb.njit(cache=True, nogil=True)
+def _samples_one(keys, slot, i, cells, half_span):
+    """Whether entry i's rays can have sampled one of ``cells`` (`expire_near_cells`)."""
+    orr = keys[i, 0] + 0.5
+    occ = keys[i, 1] + 0.5
+    for k in range(cells.shape[0]):
+        r, c = cells[k, 0], cells[k, 1]
+        if not (slot[i, BOX_R0] <= r < slot[i, BOX_R1] and slot[i, BOX_C0] <= c < slot[i, BOX_C1]):
+            continue
+        dr = r + 0.5 - orr
+        dc = c + 0.5 - occ
+        d = math.hypot(dr, dc)
+        if d <= 1.5:
+            return True
+        if d - 0.7072 <= slot[i, STOP]:
+            off = math.atan2(dr, dc) - keys[i, 2]
+            off = (off + math.pi) % (2.0 * math.pi) - math.pi
+            if abs(off) <= half_span + math.asin(min(1.0, 0.7072 / d)) + 1e-6:
+                return True
+    return False
+
+
+@nb.njit(cache=True, nogil=True)
+def expire_near_cells(keys, slot, cells, half_fov_rad, step_rad, live_list, counters):
     """Drop the live entries whose rays can have sampled one of ``cells`` ((K, 2) int64): the cell's
     square lies within the fan (the ray angles, widened by the angle the square spans from the
     viewpoint) and no farther than the farthest sample of the entry's cast. A superset of the
     entries that read the cell."""
     n_rays = int(math.floor(2.0 * half_fov_rad / step_rad + 1e-6)) + 1
     half_span = 0.5 * (n_rays - 1) * step_rad
-    for i in range(slot.shape[0]):
-        if slot[i, STATE] != LIVE:
-            continue
-        orr = keys[i, 0] + 0.5
-        occ = keys[i, 1] + 0.5
-        for k in range(cells.shape[0]):
-            r, c = cells[k, 0], cells[k, 1]
-            if not (slot[i, BOX_R0] <= r < slot[i, BOX_R1] and slot[i, BOX_C0] <= c < slot[i, BOX_C1]):
-                continue
-            dr = r + 0.5 - orr
-            dc = c + 0.5 - occ
-            d = math.hypot(dr, dc)
-            hit = d <= 1.5
-            if not hit and d - 0.7072 <= slot[i, STOP]:
-                off = math.atan2(dr, dc) - keys[i, 2]
-                off = (off + math.pi) % (2.0 * math.pi) - math.pi
-                hit = abs(off) <= half_span + math.asin(min(1.0, 0.7072 / d)) + 1e-6
-            if hit:
-                slot[i, STATE] = DROPPED
-                break
+    n = 0
+    for q in range(counters[N_LIVE]):
+        i = live_list[q]
+        if _samples_one(keys, slot, i, cells, half_span):
+            slot[i, STATE] = DROPPED
+        n = _keep(slot, live_list, n, i)
+    counters[N_LIVE] = n
 
 
 @nb.njit(cache=True, nogil=True)
-def verify_viewpoints(slot, pool, explored, obstacles, changed):
+def verify_viewpoints(slot, pool, explored, obstacles, changed, live_list, counters):
     """Drop the live entries whose box meets one of ``changed`` ((B, 4) int64) and one of whose listed
     cells is now explored or an obstacle (explored, obstacles: flat bool maps). Exact where the cells
     the entry's rays pass that were explored at its cast kept their obstacle state (`expire_viewpoints`
     drops the entries near a cell that did not): a listed cell was unknown and free then, so it is
     the only kind of cell that can change what the rays see."""
-    for i in range(slot.shape[0]):
-        if slot[i, STATE] != LIVE or not _meets(slot, i, changed):
-            continue
-        for j in range(slot[i, FIRST], slot[i, FIRST] + slot[i, LENGTH]):
-            if explored[pool[j]] or obstacles[pool[j]]:
-                slot[i, STATE] = DROPPED
-                break
+    n = 0
+    for q in range(counters[N_LIVE]):
+        i = live_list[q]
+        if _meets(slot, i, changed):
+            for j in range(slot[i, FIRST], slot[i, FIRST] + slot[i, LENGTH]):
+                if explored[pool[j]] or obstacles[pool[j]]:
+                    slot[i, STATE] = DROPPED
+                    break
+        n = _keep(slot, live_list, n, i)
+    counters[N_LIVE] = n
 
 
 class GainTable:
@@ -384,6 +418,7 @@ class GainTable:
         self._members = np.zeros((4 * records * 8, 2), np.int64)
         self._rec_cells = np.zeros(record_cells, np.int32)
         self._counters = np.zeros(N_COUNTERS, np.int64)
+        self._live = np.zeros(slots, np.int64)  # the live slots, the first counters[N_LIVE]
         self._vstamp = np.zeros(size_cells * size_cells, np.int32)
         self._vstamp_id = 0
         self.reset()
@@ -428,7 +463,7 @@ class GainTable:
         gains, used = viewpoint_gains(
             maps.explored, maps.obstacles, vps, np.asarray(v_off, np.int64), np.asarray(agent_rc, np.int64), 2 * reach, *rays, reach,
             stamp.reshape(-1), next_stamp(n_f), self._vstamp, self._vstamp_id + 1,
-            self._keys, self._slot, self._pool, self._rec, self._members, self._rec_cells, self._counters,
+            self._keys, self._slot, self._pool, self._rec, self._members, self._rec_cells, self._counters, self._live,
         )
         self._vstamp_id += int(used) + 1
         self._last = (vps, v_off, gains.copy())
@@ -450,11 +485,12 @@ class GainTable:
             listed = [cells for _, cells in since if cells is not None and len(cells)]
             coarse = [box for box, cells in since if cells is None and box]
             if coarse:
-                expire_viewpoints(self._slot, np.asarray(coarse, np.int64).reshape(-1, 4))
+                expire_viewpoints(self._slot, np.asarray(coarse, np.int64).reshape(-1, 4), self._live, self._counters)
             if listed:
-                expire_near_cells(self._keys, self._slot, np.concatenate(listed).astype(np.int64), self._rays[0], self._rays[1])
+                expire_near_cells(self._keys, self._slot, np.concatenate(listed).astype(np.int64), self._rays[0], self._rays[1],
+                                  self._live, self._counters)
             if changed:
                 verify_viewpoints(self._slot, self._pool, maps.explored.reshape(-1), maps.obstacles.reshape(-1),
-                                  np.asarray(changed, np.int64).reshape(-1, 4))
+                                  np.asarray(changed, np.int64).reshape(-1, 4), self._live, self._counters)
         self._maps, self._version = maps, maps.version
         return changed != []

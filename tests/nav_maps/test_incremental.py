@@ -165,7 +165,11 @@ def test_g_from_the_table_and_the_records_equals_a_fresh_cast_along_a_walk(tiny,
         got = real(*a)
         explored, obstacles, vps, v_off, _, _, half_fov, step, rng_cells = a[:9]
         want = FK.path_gains_fast(explored, obstacles, vps, v_off, half_fov, step, rng_cells, np.zeros(explored.shape, np.int32), 1)
-        calls.append(np.array_equal(got[0], want))
+        slot, counters, live = a[15], a[-2], a[-1]
+        listed = live[:counters[GT.N_LIVE]]
+        # the expiries walk the live list: it must name every live slot, once
+        same = np.array_equal(np.sort(listed), np.flatnonzero(slot[:, GT.STATE] == GT.LIVE))
+        calls.append(np.array_equal(got[0], want) and same)
         return got
 
     monkeypatch.setattr(GT, "viewpoint_gains", checked)
