@@ -159,26 +159,29 @@ def project_depth(depth, stride, fx, fy, cx, cy, R, t, floor_z, h_min, h_max, d_
     """
     H, W = depth.shape
     oh, ow = obstacles.shape
-    for j in range(0, W, stride):
-        xn = (j - cx) / fx
-        best = 0.0
-        for i in range(0, H, stride):
+    # row by row (the image's memory order); a column's farthest point from its largest squared
+    # distance (the square root is monotone: the same value as the largest root)
+    best2 = np.zeros(col_range.shape[0])
+    for i in range(0, H, stride):
+        yn = (i - cy) / fy
+        for j in range(0, W, stride):
             d = depth[i, j]
             if not (d > 0.0 and d < d_max):
                 continue
-            yn = (i - cy) / fy
+            xn = (j - cx) / fx
             px = xn * d
             py = yn * d
             wx = R[0, 0] * px + R[0, 1] * py + R[0, 2] * d
             wy = R[1, 0] * px + R[1, 1] * py + R[1, 2] * d
             wz = R[2, 0] * px + R[2, 1] * py + R[2, 2] * d + t[2]
-            horiz = math.sqrt(wx * wx + wy * wy)
-            if horiz > best:
-                best = horiz
+            h2 = wx * wx + wy * wy
+            if h2 > best2[j // stride]:
+                best2[j // stride] = h2
             hgt = wz - floor_z
             if hgt >= h_min and hgt <= h_max:
                 r = int(math.floor((wy + t[1]) / cell)) + half - origin_rc[0]
                 c = int(math.floor((wx + t[0]) / cell)) + half - origin_rc[1]
                 if r >= 0 and r < oh and c >= 0 and c < ow:
                     obstacles[r, c] = True
-        col_range[j // stride] = best
+    for k in range(col_range.shape[0]):
+        col_range[k] = math.sqrt(best2[k])
