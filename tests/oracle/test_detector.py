@@ -126,3 +126,44 @@ def test_truth_categories_spelt_otherwise_are_normalised_like_prompts():
     det.reset("coffee_machine", [], 0)
     spelt = _run(det, frame([("Coffee Machine", CENTRE, 2.0)]), 40)
     assert np.mean([any(d.goal_score > 0.3 for d in ds) for ds in spelt]) > 0.5
+
+
+def test_instance_stats_are_numpys_bincounts_and_boxes():
+    from aecnav_plugins.detectors.oracle.detector import instance_stats
+
+    rng = np.random.default_rng(4)
+    ids = np.zeros((48, 64), np.int32)
+    ids[5:20, 0:9] = 3  # at the left edge
+    ids[30:48, 40:52] = 7  # at the bottom edge
+    ids[rng.random(ids.shape) < 0.05] = 5  # scattered
+    depth = rng.uniform(0.2, 6.0, ids.shape).astype(np.float32)
+    depth[rng.random(ids.shape) < 0.2] = 0.0  # invalid pixels do not count towards the mean depth
+    counts, depth_sum, depth_n, box = instance_stats(ids, depth)
+    flat, valid = ids.ravel(), depth.ravel() > 0
+    assert np.array_equal(counts, np.bincount(flat))
+    assert np.array_equal(depth_sum, np.bincount(flat[valid], weights=depth.ravel()[valid], minlength=len(counts)))  # same bits
+    assert np.array_equal(depth_n, np.bincount(flat[valid], minlength=len(counts)))
+    for inst in (3, 5, 7):
+        ys, xs = np.nonzero(ids == inst)
+        assert tuple(box[inst]) == (ys.min(), ys.max(), xs.min(), xs.max())
+
+
+@pytest.mark.parametrize("where", ["inside", "corner", "edge"])
+def test_a_detection_worked_out_on_its_crop_equals_one_worked_out_on_the_whole_image(where):
+    """The ragged band, its random flips and the box from a crop with a pixel to spare are those of
+    the whole image, drawn from the generator in the same order."""
+    h, w = 60, 80
+    r0, r1, c0, c1 = {"inside": (20, 35, 30, 50), "corner": (0, 12, 0, 15), "edge": (40, 60, 10, 79)}[where]
+    mask = np.zeros((h, w), bool)
+    mask[r0:r1, c0:c1] = True
+    mask[r0 + 2, c0 + 3] = False  # a hole: inner boundary pixels too
+    crop = (max(r0 - 1, 0), min(r1 + 1, h), max(c0 - 1, 0), min(c1 + 1, w))
+    whole, cropped = OracleDetector(), OracleDetector()
+    for det in (whole, cropped):
+        det.reset("chair", ["bench"], seed=9)
+    scores = np.array([0.7, 0.3])
+    a = whole._detection(mask, scores)
+    b = cropped._detection(mask, scores, crop)
+    assert np.array_equal(a.mask, b.mask) and a.box_xyxy == b.box_xyxy
+    assert (a.mask != mask).any()  # the edge was made ragged
+    assert whole._rng.random() == cropped._rng.random()  # and the same draws were used

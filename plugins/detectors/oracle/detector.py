@@ -13,6 +13,7 @@ import zlib
 
 import cv2
 import numpy as np
+from numba import njit
 
 from aecnav_cli.kinds import Detection, Detector, Features, Observation
 from aecnav_plugins.detectors.oracle.settings import OracleDetectorSettings
@@ -32,6 +33,42 @@ def ragged(mask: np.ndarray, p_flip: float, rng: np.random.Generator) -> np.ndar
     flip = idx[rng.random(len(idx)) < p_flip]
     out.flat[flip] = ~out.flat[flip]
     return out
+
+
+@njit(cache=True, nogil=True)
+def instance_stats(ids, depth):
+    """One pass over an (H, W) instance image and its depth: per instance id its pixels, the sum
+    (float64, in pixel order, as ``np.bincount`` adds) and count of its valid (> 0) depths, and its
+    pixel box (row min, row max, col min, col max; inclusive)."""
+    h, w = ids.shape
+    n = 1
+    for i in range(h):
+        for j in range(w):
+            if ids[i, j] + 1 > n:
+                n = ids[i, j] + 1
+    counts = np.zeros(n, np.int64)
+    depth_sum = np.zeros(n)
+    depth_n = np.zeros(n, np.int64)
+    box = np.empty((n, 4), np.int64)
+    box[:, 0] = box[:, 2] = 1 << 40
+    box[:, 1] = box[:, 3] = -1
+    for i in range(h):
+        for j in range(w):
+            v = ids[i, j]
+            counts[v] += 1
+            d = depth[i, j]
+            if d > 0:
+                depth_sum[v] += np.float64(d)
+                depth_n[v] += 1
+            if i < box[v, 0]:
+                box[v, 0] = i
+            if i > box[v, 1]:
+                box[v, 1] = i
+            if j < box[v, 2]:
+                box[v, 2] = j
+            if j > box[v, 3]:
+                box[v, 3] = j
+    return counts, depth_sum, depth_n, box
 
 
 def box_of(mask: np.ndarray) -> tuple[float, float, float, float] | None:
@@ -79,12 +116,24 @@ class OracleDetector(Detector):
         raw = mean + np.array([self._instance_bias(inst, j) for j in range(len(sims))]) + self._rng.normal(0, s.score_noise_std, len(sims))
         return np.clip(s.score_floor + (raw - s.score_floor) * factor, 0.0, 1.0)
 
-    def _detection(self, mask: np.ndarray, scores: np.ndarray) -> Detection:
+    def _detection(self, mask: np.ndarray, scores: np.ndarray, crop: tuple[int, int, int, int] | None = None) -> Detection:
+        """The detection of ``mask`` (H, W) bool; ``crop`` (r0, r1, c0, c1): a box holding the mask
+        with a pixel to spare on every side that is not the image's edge, where the ragged band, its
+        flips (drawn in the same pixel order) and the box are worked out: the same as on the whole image."""
         conf = scores[1:]
         j = int(np.argmax(conf)) if len(conf) else -1
-        mask = ragged(mask, self.settings.mask_noise, self._rng)
+        if crop is None:
+            mask = ragged(mask, self.settings.mask_noise, self._rng)
+            box = box_of(mask)
+        else:
+            r0, r1, c0, c1 = crop
+            part = ragged(mask[r0:r1, c0:c1], self.settings.mask_noise, self._rng)
+            mask = np.zeros_like(mask)
+            mask[r0:r1, c0:c1] = part
+            b = box_of(part)
+            box = None if b is None else (b[0] + c0, b[1] + r0, b[2] + c0, b[3] + r0)
         return Detection(mask, float(scores[0]), float(conf[j]) if j >= 0 else 0.0,
-                         self.prompts[1 + j] if j >= 0 else None, box_of(mask))
+                         self.prompts[1 + j] if j >= 0 else None, box)
 
     def detect(self, obs: Observation, features: Features) -> list[Detection]:
         if obs.truth is None:
@@ -94,11 +143,7 @@ class OracleDetector(Detector):
         s, rng = self.settings, self._rng
         ids = obs.truth.instance_ids
         h, w = ids.shape
-        flat = ids.ravel()
-        counts = np.bincount(flat, minlength=1)
-        valid = obs.depth_m.ravel() > 0
-        depth_sum = np.bincount(flat[valid], weights=obs.depth_m.ravel()[valid], minlength=len(counts))
-        depth_n = np.bincount(flat[valid], minlength=len(counts))
+        counts, depth_sum, depth_n, boxes = instance_stats(np.ascontiguousarray(ids), np.ascontiguousarray(obs.depth_m))
         min_px = max(1, int(s.min_pixels_frac * h * w))
         out: list[Detection] = []
         unrelated: list[int] = []
@@ -114,15 +159,18 @@ class OracleDetector(Detector):
                 continue
             if rng.random() < s.p_miss:
                 continue
-            mask = ids == inst
+            br0, br1, bc0, bc1 = (int(v) for v in boxes[inst])
             d = depth_sum[inst] / depth_n[inst] if depth_n[inst] else s.falloff_end_m
             far = np.clip((d - s.falloff_start_m) / max(s.falloff_end_m - s.falloff_start_m, 1e-6), 0.0, 1.0)
-            truncated = bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
+            truncated = br0 == 0 or br1 == h - 1 or bc0 == 0 or bc1 == w - 1  # it touches the image's edge
             factor = (1.0 - s.distance_falloff * far) * (1.0 - s.truncation_penalty * truncated)
             scores = self._scores(int(inst), sims, factor)
             if max(scores) < s.min_score:
                 continue
-            out.append(self._detection(mask, scores))
+            crop = (max(br0 - 1, 0), min(br1 + 2, h), max(bc0 - 1, 0), min(bc1 + 2, w))
+            mask = np.zeros((h, w), bool)
+            mask[crop[0]:crop[1], crop[2]:crop[3]] = ids[crop[0]:crop[1], crop[2]:crop[3]] == inst
+            out.append(self._detection(mask, scores, crop))
         if rng.random() < s.fp_rate:
             out.append(self._false_positive(ids, unrelated, rng))
         return out

@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from aecnav_cli.datasets import ObjectNavSet, goals_key, read_objectnav, write_objectnav
 from aecnav_cli.datasets.frames import level_camera_pose, planar_pose
@@ -179,7 +180,7 @@ class ProceduralWorld(World):
         T_house = level_camera_pose(ep["xy"][0], ep["xy"][1], s.camera_height, ep["yaw"])
         out = self.frame_cache.get(FrameCache.key(scene.scene_id, T_house), lambda: scene.renderer.render(self.camera, T_house))
         if ep["goal_ids"]:
-            ep["goal_px_max"] = max(ep["goal_px_max"], int(np.count_nonzero(_on_goal(out["instance_ids"][::4, ::4], ep["goal_lut"]))) * 16)
+            ep["goal_px_max"] = max(ep["goal_px_max"], _goal_pixels(out["instance_ids"], ep["goal_lut"], 4) * 16)
             if ep["first_sighting"] is None and self._sighted(out["instance_ids"], out["depth_m"], ep["goal_lut"]):
                 ep["first_sighting"] = int(ep["steps"])
         extra = {"room_ids": out["room_ids"], "room_types": {r.id: r.type for r in scene.house.rooms},
@@ -198,11 +199,9 @@ class ProceduralWorld(World):
     def _sighted(self, ids: np.ndarray, depth: np.ndarray, lut: np.ndarray) -> bool:
         """Whether a goal instance covers ``sighting_min_fraction`` of the frame inside the depth range (module docstring)."""
         s = self.settings
-        on_goal = _on_goal(ids, lut)
-        if not on_goal.any():
-            return False
-        n = int(np.count_nonzero(on_goal & (depth > 0) & (depth < s.depth_max)))
-        return n >= max(1, int(math.ceil(s.sighting_min_fraction * ids.size)))
+        need = max(1, int(math.ceil(s.sighting_min_fraction * ids.size)))
+        # float32, as numpy compares a float32 image with a Python float
+        return _goal_pixels_in_range(ids, depth, lut, np.float32(s.depth_max), need) >= need
 
     def _try_move(self, d_xy: np.ndarray) -> bool:
         ep = self._ep
@@ -325,6 +324,33 @@ class ProceduralWorld(World):
         self._ep = None
 
 
-def _on_goal(ids: np.ndarray, lut: np.ndarray) -> np.ndarray:
-    """(H, W) bool: the pixels of ``ids`` (instance ids) that show a goal instance of ``lut``."""
-    return lut[np.clip(ids, 0, lut.size - 1)] & (ids < lut.size)
+@njit(cache=True, nogil=True)
+def _is_goal(lut, v):
+    """Whether instance id ``v`` is a goal instance of ``lut`` ((K,) bool; an id past its end is not)."""
+    return v < lut.shape[0] and lut[max(v, 0)]
+
+
+@njit(cache=True, nogil=True)
+def _goal_pixels(ids, lut, stride):
+    """How many pixels of every ``stride``-th row and column of ``ids`` ((H, W) instance ids) show a goal instance."""
+    n = 0
+    for i in range(0, ids.shape[0], stride):
+        for j in range(0, ids.shape[1], stride):
+            if _is_goal(lut, ids[i, j]):
+                n += 1
+    return n
+
+
+@njit(cache=True, nogil=True)
+def _goal_pixels_in_range(ids, depth, lut, depth_max, need):
+    """How many pixels show a goal instance with depth in (0, depth_max), counted only as far as ``need``."""
+    n = 0
+    for i in range(ids.shape[0]):
+        for j in range(ids.shape[1]):
+            if _is_goal(lut, ids[i, j]):
+                d = depth[i, j]
+                if d > 0 and d < depth_max:
+                    n += 1
+                    if n >= need:
+                        return n
+    return n
