@@ -151,3 +151,21 @@ def test_every_oracle_knob_is_a_described_setting():
         assert model.model_config["extra"] == "forbid" and model.model_config["frozen"]
         for name, field in model.model_fields.items():
             assert field.description and len(field.description) > 20, name
+
+
+@pytest.mark.parametrize("goal_in_view", [True, False])
+def test_an_instance_only_between_the_strided_pixels_changes_nothing(goal_in_view):
+    """The counts read every truth_stride-th pixel, the goal coverage every pixel: an id that only
+    a pixel off the strided grid shows (here the highest id in the image) scores 0 and leaves the
+    features as they are."""
+    enc = _OracleEncoder(OracleEncoderSettings(noise_model="visible"))
+    enc.reset("chair", [], 0)
+    a = frame([("chair", CENTRE, 2.0)] if goal_in_view else [("towel", CENTRE, 2.0)])
+    b = frame([("chair", CENTRE, 2.0)] if goal_in_view else [("towel", CENTRE, 2.0)])
+    k = enc.settings.truth_stride
+    assert k > 1
+    b.truth.instance_ids[1, 1] = 99  # off the strided grid; no category
+    fa, fb = enc.encode(a), enc.encode(b)
+    assert fa.scene_score == fb.scene_score
+    assert np.array_equal(fa.patch_scores, fb.patch_scores)
+    assert (fa.patch_scores.max() > 0.1) == goal_in_view  # the goal's peak (goal_peak_mean 0.16), or none

@@ -155,7 +155,7 @@ class OracleEncoder(Encoder):
         ids = truth.instance_ids
         k = s.truth_stride
         ids_s, depth_s = ids[::k, ::k].ravel(), obs.depth_m[::k, ::k].ravel()
-        n = max(int(ids.max()) + 1, max(truth.categories, default=0) + 1)
+        n = max(int(ids_s.max()) + 1, max(truth.categories, default=0) + 1)  # ids the strided counts can meet
         counts = np.bincount(ids_s, minlength=n)
         valid = depth_s > 0
         mean_d = np.bincount(ids_s[valid], weights=depth_s[valid], minlength=n) / np.maximum(np.bincount(ids_s[valid], minlength=n), 1)
@@ -170,7 +170,11 @@ class OracleEncoder(Encoder):
                 far = np.clip((mean_d[i] - s.falloff_start_m) / max(s.falloff_end_m - s.falloff_start_m, 1e-6), 0.0, 1.0)
                 lut[i] = g * (1.0 - s.distance_falloff * far)
                 goal_share += g * g * counts[i] / ids_s.size
-        coverage = cv2.resize(lut[ids], (s.patch_cols, s.patch_rows), interpolation=cv2.INTER_AREA)
+        if lut.any():
+            lut = np.pad(lut, (0, max(int(ids.max()) + 1 - n, 0)))  # an id off the strided grid scores 0
+            coverage = cv2.resize(lut[ids], (s.patch_cols, s.patch_rows), interpolation=cv2.INTER_AREA)
+        else:  # nothing goal-like in view (most frames): the area average of zeros
+            coverage = np.zeros((s.patch_rows, s.patch_cols), np.float32)
         prior = self.semantic_prior(obs)
         smooth = cv2.resize(rng.normal(0.0, s.patch_lowfreq_std, (6, 6)).astype(np.float32), (s.patch_cols, s.patch_rows),
                             interpolation=cv2.INTER_LINEAR)
