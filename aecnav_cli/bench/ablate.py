@@ -18,7 +18,10 @@ Grid file (YAML)::
 Output folder: ``runs/<variant>/`` (a normal results folder each, so an interrupted ablation resumes
 by running the same command again), ``ablation.json`` (the manifest), ``table.md``, ``table.csv``
 and, for a two-axis grid, ``heatmap.png`` (needs matplotlib). Variants whose resolved configs are
-identical (the grid cell lambda_info = lambda_dist = 1 is the base) share one run.
+identical (the grid cell lambda_info = lambda_dist = 1 is the base) share one run. Rows that differ
+in ``nav`` alone run episode by episode, each worker taking the rows of an episode in turn on one
+world, whose frame cache then serves a later row the frames an earlier one rendered
+(:mod:`aecnav_cli.bench.gridrun`); the results are those of running them row after row.
 
 A variant's ``config`` (a path relative to the grid file) swaps in another method: the ``nav``,
 ``encoder`` and ``detector`` settings that file writes are applied to the base config as overrides
@@ -49,6 +52,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from aecnav_cli.bench import results as R
 from aecnav_cli.bench.benchmark import run_benchmark
+from aecnav_cli.bench.gridrun import group_key, run_group
 from aecnav_cli.bench.stats import INTERVAL_NOTE, clustered_bootstrap
 from aecnav_cli.bench.summary import summarize_records
 from aecnav_cli.errors import AecnavError
@@ -166,11 +170,14 @@ def _slug(name: str) -> str:
 
 def run_ablation(
     base_cfg: Any, grid_path: Path, *, episodes: int | None = None, out_dir: Path,
-    progress: AblationProgress | None = None, registry: Any = None, runner_factory: Any = None,
+    progress: AblationProgress | None = None, registry: Any = None, runner_factory: Any = None, share_frames: bool = True,
 ) -> Path:
     """Run every row of ``grid_path`` on ``base_cfg``'s episodes; returns the path of ``table.md``.
 
     ``episodes`` overrides ``run.episodes`` for every row. Running the same command again resumes.
+    ``share_frames``: rows that differ in ``nav`` alone run episode by episode on shared worlds
+    (`aecnav_cli.bench.gridrun`: the same results, fewer renders); False runs row after row. Rows
+    run with an injected ``registry`` or ``runner_factory`` (tests) always run row after row.
     """
     from aecnav_cli.config import apply_overrides
 
@@ -194,14 +201,23 @@ def run_ablation(
     }
     out_dir.mkdir(parents=True, exist_ok=True)
     R.atomic_write_text(out_dir / MANIFEST, R.to_json(manifest, indent=2) + "\n")
-    done_folders: set[str] = set()
+    runs: dict[str, tuple[str, Any]] = {}  # folder -> (the first row's name, config), in row order
     for row, cfg in zip(manifest_rows, cfgs):
-        if row["folder"] in done_folders:
+        runs.setdefault(row["folder"], (row["name"], cfg))
+    # rows that differ in nav alone run episode by episode in shared worlds (gridrun); the others one by one
+    groups: dict[str, list[str]] = {}
+    for folder, (_, cfg) in runs.items():
+        shareable = share_frames and registry is None and runner_factory is None and cfg.run.executor == "local"
+        groups.setdefault(group_key(cfg) if shareable else f"alone:{folder}", []).append(folder)
+    for folders in groups.values():
+        names = [runs[f][0] for f in folders]
+        if len(folders) > 1:
+            cb = (lambda v, d, t, r, _n=names: progress(_n[v], d, t, r)) if progress is not None else None
+            run_group([runs[f][1] for f in folders], [out_dir / f for f in folders], progress=cb)
             continue
-        done_folders.add(row["folder"])
-        folder = out_dir / row["folder"]
-        cb = (lambda d, t, r, _n=row["name"]: progress(_n, d, t, r)) if progress is not None else None
-        run_benchmark(cfg, folder, resume=(folder / R.CONFIG_FILE).exists(), progress=cb,
+        folder = out_dir / folders[0]
+        cb = (lambda d, t, r, _n=names[0]: progress(_n, d, t, r)) if progress is not None else None
+        run_benchmark(runs[folders[0]][1], folder, resume=(folder / R.CONFIG_FILE).exists(), progress=cb,
                       registry=registry, runner_factory=runner_factory)
     return write_tables(out_dir)
 

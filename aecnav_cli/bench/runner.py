@@ -136,18 +136,24 @@ class EpisodeRunner:
     """Runs episodes of one RunConfig; builds its backends and agent once, at construction.
 
     ``registry`` defaults to the process-wide plugin registry; ``agent_factory`` to the AECNav agent.
-    Use it as a context manager (or call :meth:`close`) to release the backends.
+    ``shared``: backends built elsewhere, by role (``"world"``, ``"encoder"``, ``"detector"``), used
+    instead of building them from ``cfg`` and left open by :meth:`close` (runners that take turns on
+    one world: `aecnav_cli.bench.gridrun`). Use it as a context manager (or call :meth:`close`) to
+    release the backends.
     """
 
-    def __init__(self, cfg: Any, *, registry: Any = None, agent_factory: AgentFactory | None = None) -> None:
+    def __init__(self, cfg: Any, *, registry: Any = None, agent_factory: AgentFactory | None = None,
+                 shared: dict[str, Any] | None = None) -> None:
         if registry is None:
             from aecnav_cli.plugins import get_registry
 
             registry = get_registry()
         self.cfg = cfg
-        self.world = registry.create(cfg.world_kind, cfg.world)
-        self.encoder = registry.create("encoder", cfg.encoder)
-        self.detector = registry.create("detector", cfg.detector)
+        shared = shared or {}
+        self._own = [role for role in ("world", "encoder", "detector") if role not in shared]
+        self.world = shared["world"] if "world" in shared else registry.create(cfg.world_kind, cfg.world)
+        self.encoder = shared["encoder"] if "encoder" in shared else registry.create("encoder", cfg.encoder)
+        self.detector = shared["detector"] if "detector" in shared else registry.create("detector", cfg.detector)
         self._tap = _ScoreTap(self.encoder)
         self.agent = (agent_factory or _default_agent_factory)(cfg.nav, self._tap, self.detector)
         self._episodes: list[EpisodeSpec] | None = None
@@ -291,10 +297,10 @@ class EpisodeRunner:
     # -- lifetime ---------------------------------------------------------------------------
 
     def close(self) -> None:
-        """Close the backends (idempotent)."""
-        for backend in (self.world, self.encoder, self.detector):
+        """Close the backends it built (idempotent); shared ones are their owner's to close."""
+        for role in self._own:
             try:
-                backend.close()
+                getattr(self, role).close()
             except Exception:
                 pass
 

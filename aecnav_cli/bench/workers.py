@@ -56,7 +56,8 @@ def signal_name(exitcode: int | None) -> str:
 
 
 def failed_result(cfg: Any, spec: EpisodeSpec, cause: str, error: str, wall_s: float, **extra: Any) -> dict[str, Any]:
-    """An EpisodeResult for an episode that never returned one (same keys as the runner's error results)."""
+    """An EpisodeResult for an episode that never returned one (same keys as the runner's error results;
+    plus the task's ``result_tags`` when it has them, as a grid's task names its variant)."""
     from aecnav_cli.bench.runner import episode_seed
 
     return {
@@ -64,7 +65,7 @@ def failed_result(cfg: Any, spec: EpisodeSpec, cause: str, error: str, wall_s: f
         "seed": episode_seed(cfg.run.seed, spec.episode_id),
         "success": False, "spl": 0.0, "soft_spl": 0.0, "distance_to_goal": None, "steps": None, "path_length": None,
         "stage_ms": {}, "gate_calls": 0, "gate_skips": 0, "failure_cause": cause, "error": error,
-        "traceback": None, **extra, "wall_s": round(wall_s, 4),
+        "traceback": None, **extra, **getattr(spec, "result_tags", {}), "wall_s": round(wall_s, 4),
     }
 
 
