@@ -4,10 +4,12 @@ The variants of a grid start every episode at the same pose and take the same fi
 initial turn, then the same decisions until their settings part them. The embedded world renders a
 pose to the same frame every time and keeps recent frames in its frame cache. Run variant after
 variant, each variant renders every frame of every episode again. Run here, a worker takes the
-variants of one episode one after another on one world, whose frame cache (raised to
-``GRID_FRAME_CACHE_MB``) then serves a later variant the frames an earlier one rendered. On 6
+variants of one episode one after another on one world, whose frame cache (raised to hold
+``GRID_CACHE_FRAMES`` frames) then serves a later variant the frames an earlier one rendered. On 6
 episodes x 8 variants of the paper grid at 640x480, 65 % of the renders were repeats
-(``benchmarks/grid_frames.py``). The frames, and so the results, are the same either way.
+(``benchmarks/grid_frames.py``); on one long episode (about 400 steps a variant) of 14 of its
+variants, a cache of 134, 268 and 537 frames served 62, 72 and 79 % of the frames. The frames, and
+so the results, are the same either way.
 
 Only variants that differ in ``nav`` alone share a world: the same world, encoder, detector and
 run settings (a group). Each worker builds the group's world, encoder and detector once and one
@@ -33,9 +35,10 @@ from aecnav_cli.bench.summary import write_summary
 from aecnav_cli.errors import AecnavError
 from aecnav_cli.kinds import EpisodeSpec
 
-GRID_FRAME_CACHE_MB = 1024.0
-"""The frame cache of a grid worker's world, MB (about 256 frames at 640 x 480): an episode's
-frames, of every variant, for the variants after the first."""
+GRID_CACHE_FRAMES = 256
+"""Frames a grid worker's world caches (1 GB at 640 x 480, 13 bytes a pixel): an episode's frames,
+of every variant, for the variants after the first. A world whose cache is off (``frame_cache_mb``
+0) keeps it off."""
 
 VariantProgress = Callable[[int, int, int, "dict | None"], None]
 """``progress(variant, done, total, result)``, as :data:`~aecnav_cli.bench.benchmark.Progress` per variant."""
@@ -74,7 +77,7 @@ class VariantTask:
 class GridRunner:
     """A worker's runners for a group: one world, encoder and detector, one agent per variant."""
 
-    def __init__(self, cfgs: list[Any], frame_cache_mb: float = GRID_FRAME_CACHE_MB) -> None:
+    def __init__(self, cfgs: list[Any], cache_frames: int = GRID_CACHE_FRAMES) -> None:
         from aecnav_cli.plugins import get_registry
 
         registry, first = get_registry(), cfgs[0]
@@ -84,9 +87,11 @@ class GridRunner:
             self._shared["world"] = registry.create(first.world_kind, first.world)
             self._shared["encoder"] = registry.create("encoder", first.encoder)
             self._shared["detector"] = registry.create("detector", first.detector)
-            cache = getattr(self._shared["world"], "frame_cache", None)
-            if cache is not None and getattr(cache, "budget_bytes", 0) > 0:  # 0: the user turned it off
-                cache.budget_bytes = max(cache.budget_bytes, int(frame_cache_mb * 2**20))
+            world = self._shared["world"]
+            cache, camera = getattr(world, "frame_cache", None), getattr(world, "camera", None)
+            if cache is not None and camera is not None and getattr(cache, "budget_bytes", 0) > 0:  # 0: the user turned it off
+                frame = 13 * camera.width * camera.height  # rgb 3, depth 4, instance 4 and room 2 bytes a pixel
+                cache.budget_bytes = max(cache.budget_bytes, int(cache_frames) * frame)
             self.runners = [EpisodeRunner(cfg, registry=registry, shared=self._shared) for cfg in cfgs]
         except BaseException:
             self.close()
@@ -111,15 +116,15 @@ class GridRunner:
 class GridRunnerFactory:
     """``factory(cfg) -> GridRunner`` for the worker pool (picklable; the pool's own cfg is the group's first)."""
 
-    def __init__(self, cfgs: list[Any], frame_cache_mb: float = GRID_FRAME_CACHE_MB) -> None:
-        self.cfgs, self.frame_cache_mb = list(cfgs), float(frame_cache_mb)
+    def __init__(self, cfgs: list[Any], cache_frames: int = GRID_CACHE_FRAMES) -> None:
+        self.cfgs, self.cache_frames = list(cfgs), int(cache_frames)
 
     def __call__(self, cfg: Any) -> GridRunner:
-        return GridRunner(self.cfgs, self.frame_cache_mb)
+        return GridRunner(self.cfgs, self.cache_frames)
 
 
 def run_group(cfgs: list[Any], folders: list[Path], progress: VariantProgress | None = None,
-              frame_cache_mb: float = GRID_FRAME_CACHE_MB) -> None:
+              cache_frames: int = GRID_CACHE_FRAMES) -> None:
     """Run the variants ``cfgs`` (one group: `group_key` equal) into ``folders``, episode by episode.
 
     Each folder is a results folder as ``run_benchmark`` makes it; one that holds a run is resumed.
@@ -144,7 +149,7 @@ def run_group(cfgs: list[Any], folders: list[Path], progress: VariantProgress | 
             if not resume and not (folder / R.EPISODES_FILE).exists():
                 wrote += [folder / R.CONFIG_FILE, folder / R.VERSIONS_FILE]
             prepare_dir(cfg, folder, resume=resume)
-        _run_tasks(cfgs, folders, progress, frame_cache_mb)
+        _run_tasks(cfgs, folders, progress, cache_frames)
     except BaseException:
         for path in wrote:
             if not (path.parent / R.EPISODES_FILE).exists():  # nothing ran there: leave no trace
@@ -161,7 +166,7 @@ def run_group(cfgs: list[Any], folders: list[Path], progress: VariantProgress | 
                 folder.rmdir()
 
 
-def _run_tasks(cfgs: list[Any], folders: list[Path], progress: VariantProgress | None, frame_cache_mb: float) -> None:
+def _run_tasks(cfgs: list[Any], folders: list[Path], progress: VariantProgress | None, cache_frames: int) -> None:
     first = cfgs[0]
     specs = list_episodes(first)
     check_episode_list(specs, first)
@@ -185,7 +190,7 @@ def _run_tasks(cfgs: list[Any], folders: list[Path], progress: VariantProgress |
         record = cfgs[task.variant].run.record
         return {"record_frames": None, "recording_dir": folders[task.variant] / "recordings" if record else None}
 
-    pool = LocalPool(first, max(1, min(first.run.workers, len(tasks))), GridRunnerFactory(cfgs, frame_cache_mb))
+    pool = LocalPool(first, max(1, min(first.run.workers, len(tasks))), GridRunnerFactory(cfgs, cache_frames))
     finished = False
     try:
         startup_s = getattr(first.run, "startup_timeout_s", None)

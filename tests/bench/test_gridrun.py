@@ -82,7 +82,7 @@ def test_rows_that_differ_outside_nav_do_not_share_a_world():
 def test_a_later_variant_of_an_episode_is_served_the_frames_an_earlier_one_rendered():
     cfg = load_config(ROOT / "configs" / "default.yaml", SMALL)
     cfgs = [cfg, apply_overrides(cfg, ["nav.gate.enabled=false"])]
-    runner = GridRunner(cfgs, frame_cache_mb=64)
+    runner = GridRunner(cfgs, cache_frames=64)
     try:
         spec = runner.runners[0].episodes()[0]
         cache = runner.runners[0].world.frame_cache
@@ -94,3 +94,20 @@ def test_a_later_variant_of_an_episode_is_served_the_frames_an_earlier_one_rende
         assert cache.misses - renders < second["steps"]  # some of its frames were the first variant's
     finally:
         runner.close()
+
+
+def test_the_grid_frames_benchmark_counts_repeats_in_both_orders(capsys):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("grid_frames", ROOT / "benchmarks" / "grid_frames.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    assert bench.lru_renders(list("abab"), 1) == 4 and bench.lru_renders(list("abab"), 2) == 2
+    assert bench.main(["--rows", "2", "--episodes", "1", "--size", "48x36"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["rows"] == ["AECNav (full)", "no gate"] and out["frames"] > 0
+    for saved in out["saved"].values():
+        assert saved["episode_by_episode"] >= saved["row_after_row"]
+    # both rows start with the same turn: the second is served the first's frames
+    assert out["saved"]["unbounded"]["episode_by_episode"] > out["saved"]["unbounded"]["row_after_row"]
+    assert bench.main(["--size", "big"]) == 2
