@@ -75,42 +75,59 @@ class VariantTask:
 
 
 class GridRunner:
-    """A worker's runners for a group: one world, encoder and detector, one agent per variant."""
+    """A worker's runner for a group: one world, encoder and detector for all its variants, and for
+    each task an agent of the task's variant (built anew: an agent is reset for every episode anyway,
+    and one at a time keeps a worker's memory that of one agent, not of one per variant)."""
 
     def __init__(self, cfgs: list[Any], cache_frames: int = GRID_CACHE_FRAMES) -> None:
         from aecnav_cli.plugins import get_registry
 
-        registry, first = get_registry(), cfgs[0]
+        self.cfgs = list(cfgs)
+        self._registry, first = get_registry(), self.cfgs[0]
         self._shared: dict[str, Any] = {}
-        self.runners: list[EpisodeRunner] = []
         try:
-            self._shared["world"] = registry.create(first.world_kind, first.world)
-            self._shared["encoder"] = registry.create("encoder", first.encoder)
-            self._shared["detector"] = registry.create("detector", first.detector)
+            self._shared["world"] = self._registry.create(first.world_kind, first.world)
+            self._shared["encoder"] = self._registry.create("encoder", first.encoder)
+            self._shared["detector"] = self._registry.create("detector", first.detector)
             world = self._shared["world"]
             cache, camera = getattr(world, "frame_cache", None), getattr(world, "camera", None)
             if cache is not None and camera is not None and getattr(cache, "budget_bytes", 0) > 0:  # 0: the user turned it off
                 frame = 13 * camera.width * camera.height  # rgb 3, depth 4, instance 4 and room 2 bytes a pixel
                 cache.budget_bytes = max(cache.budget_bytes, int(cache_frames) * frame)
-            self.runners = [EpisodeRunner(cfg, registry=registry, shared=self._shared) for cfg in cfgs]
+            for v in range(len(self.cfgs)):  # every variant's agent builds: a bad one fails the start, not its episodes
+                self._runner(v).close()
         except BaseException:
             self.close()
             raise
 
+    @property
+    def world(self) -> Any:
+        """The world every variant's episodes run in."""
+        return self._shared["world"]
+
+    def episodes(self) -> list[EpisodeSpec]:
+        """The group's episodes (the first variant's run.episodes of the shared world's set)."""
+        return self._runner(0).episodes()
+
+    def _runner(self, variant: int) -> EpisodeRunner:
+        return EpisodeRunner(self.cfgs[variant], registry=self._registry, shared=self._shared)
+
     def run(self, task: VariantTask, **kwargs: Any) -> dict[str, Any]:
-        result = self.runners[task.variant].run(task.spec, **kwargs)
+        runner = self._runner(task.variant)
+        try:
+            result = runner.run(task.spec, **kwargs)
+        finally:
+            runner.close()  # its agent; the backends are shared
         result.update(task.result_tags)
         return result
 
     def close(self) -> None:
-        for runner in self.runners:
-            runner.close()  # their agents; the backends are shared
         for backend in self._shared.values():
             try:
                 backend.close()
             except Exception:
                 pass
-        self.runners, self._shared = [], {}
+        self._shared = {}
 
 
 class GridRunnerFactory:

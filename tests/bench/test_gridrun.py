@@ -84,8 +84,8 @@ def test_a_later_variant_of_an_episode_is_served_the_frames_an_earlier_one_rende
     cfgs = [cfg, apply_overrides(cfg, ["nav.gate.enabled=false"])]
     runner = GridRunner(cfgs, cache_frames=64)
     try:
-        spec = runner.runners[0].episodes()[0]
-        cache = runner.runners[0].world.frame_cache
+        spec = runner.episodes()[0]
+        cache = runner.world.frame_cache
         first = runner.run(VariantTask(0, spec))
         renders = cache.misses
         second = runner.run(VariantTask(1, spec))
