@@ -111,3 +111,16 @@ def test_the_grid_frames_benchmark_counts_repeats_in_both_orders(capsys):
     # both rows start with the same turn: the second is served the first's frames
     assert out["saved"]["unbounded"]["episode_by_episode"] > out["saved"]["unbounded"]["row_after_row"]
     assert bench.main(["--size", "big"]) == 2
+
+
+def test_a_task_that_never_returns_is_recorded_for_its_own_variant():
+    """A timed-out or crashed task's result names its variant, so it goes to that row's folder."""
+    from aecnav_cli.bench.workers import failed_result
+
+    from aecnav_cli.kinds import EpisodeSpec
+
+    cfg = load_config(ROOT / "configs" / "default.yaml", SMALL)
+    episode = EpisodeSpec("e7", "house_3", "chair", (0.0, 0.0, 0.0), 0.0)
+    rec = failed_result(cfg, VariantTask(5, episode), "timeout", "ran past its limit", 12.0)
+    assert rec["variant"] == 5 and rec["episode_id"] == "e7" and rec["failure_cause"] == "timeout"
+    assert failed_result(cfg, episode, "timeout", "ran past its limit", 12.0).get("variant") is None
