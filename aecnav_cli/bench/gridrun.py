@@ -12,9 +12,9 @@ variants, a cache of 134, 268 and 537 frames served 62, 72 and 79 % of the frame
 so the results, are the same either way.
 
 Only variants that differ in ``nav`` alone share a world: the same world, encoder, detector and
-run settings (a group). Each worker builds the group's world, encoder and detector once and one
-agent per variant. The tasks go out episode by episode, each variant of an episode in turn, to
-whichever worker is free; each result goes to its variant's folder exactly as
+run settings (a group). Each worker builds the group's world, encoder and detector once, and an
+agent of its variant for each task. The tasks go out episode by episode, each variant of an
+episode in turn, to whichever worker is free; each result goes to its variant's folder exactly as
 :func:`~aecnav_cli.bench.benchmark.run_benchmark` writes it (locked, resumable, summarised), and a
 timed-out or crashed task is recorded for its variant alone.
 """
