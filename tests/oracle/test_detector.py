@@ -146,6 +146,9 @@ def test_instance_stats_are_numpys_bincounts_and_boxes():
     for inst in (3, 5, 7):
         ys, xs = np.nonzero(ids == inst)
         assert tuple(box[inst]) == (ys.min(), ys.max(), xs.min(), xs.max())
+    ids[0, 0] = -1
+    with pytest.raises(ValueError, match="instance ids"):
+        instance_stats(ids, depth)
 
 
 @pytest.mark.parametrize("where", ["inside", "corner", "edge"])

@@ -44,6 +44,8 @@ def instance_stats(ids, depth):
     n = 1
     for i in range(h):
         for j in range(w):
+            if ids[i, j] < 0:
+                raise ValueError("instance ids must be >= 0 (0 is structure)")
             if ids[i, j] + 1 > n:
                 n = ids[i, j] + 1
     counts = np.zeros(n, np.int64)
