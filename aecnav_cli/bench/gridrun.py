@@ -6,7 +6,8 @@ pose to the same frame every time and keeps recent frames in its frame cache. Ru
 variant, each variant renders every frame of every episode again. Run here, a worker takes the
 variants of one episode one after another on one world, whose frame cache (raised to hold
 ``GRID_CACHE_FRAMES`` frames) then serves a later variant the frames an earlier one rendered. On 6
-episodes x 8 variants of the paper grid at 640x480, 65 % of the renders were repeats
+episodes x the first 8 variants of the paper grid at 640x480, 75 % of the frames were repeats of
+one the episode's earlier variants had rendered, against 5 % within a variant
 (``benchmarks/grid_frames.py``); on one long episode (about 400 steps a variant) of 14 of its
 variants, a cache of 134, 268 and 537 frames served 62, 72 and 79 % of the frames. The frames, and
 so the results, are the same either way.
