@@ -22,9 +22,7 @@ variants:
   - {name: no info gain, set: {nav.explore.lambda_info: 0.0}}
   - {name: small frame cache, set: {sim.frame_cache_mb: 8}}
 """
-TIMING = ("wall_s", "stage_ms")
-SLOW = pytest.mark.slow(reason="runs episodes of the embedded world, several in worker pools; in the full default suite "
-                               "of a fresh checkout, two later Ctrl-C tests then failed (not root-caused): the optional job runs them")  # clock readings, the only fields two runs of an episode may differ in
+TIMING = ("wall_s", "stage_ms")  # clock readings, the only fields two runs of an episode may differ in
 
 
 def _records(folder: Path) -> dict[str, dict]:
@@ -54,7 +52,6 @@ def two_ways(tmp_path_factory):
     return shared, alone, seen
 
 
-@SLOW
 def test_rows_run_episode_by_episode_give_the_results_of_rows_run_one_by_one(two_ways):
     shared, alone, _ = two_ways
     folders = sorted(p.name for p in (alone / "runs").iterdir())
@@ -66,7 +63,6 @@ def test_rows_run_episode_by_episode_give_the_results_of_rows_run_one_by_one(two
         assert got_s["n_episodes"] == 3 and (got_s["sr"], got_s["spl"]) == (want_s["sr"], want_s["spl"])
 
 
-@SLOW
 def test_a_resumed_grid_runs_only_the_missing_episodes_and_reports_each_row(two_ways):
     _, _, seen = two_ways
     names = {n for n, _ in seen}
@@ -83,7 +79,6 @@ def test_rows_that_differ_outside_nav_do_not_share_a_world():
     assert group_key(cfg) != group_key(apply_overrides(cfg, ["detector.fp_rate=0"]))
 
 
-@SLOW
 def test_a_later_variant_of_an_episode_is_served_the_frames_an_earlier_one_rendered():
     cfg = load_config(ROOT / "configs" / "default.yaml", SMALL)
     cfgs = [cfg, apply_overrides(cfg, ["nav.gate.enabled=false"])]
@@ -101,7 +96,6 @@ def test_a_later_variant_of_an_episode_is_served_the_frames_an_earlier_one_rende
         runner.close()
 
 
-@SLOW
 def test_the_grid_frames_benchmark_counts_repeats_in_both_orders(capsys):
     import importlib.util
 
