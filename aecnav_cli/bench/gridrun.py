@@ -23,7 +23,7 @@ timed-out or crashed task is recorded for its variant alone.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -57,10 +57,11 @@ class VariantTask:
 
     variant: int
     spec: EpisodeSpec
-    result_tags: dict[str, int] = field(default_factory=dict, compare=False)
 
-    def __post_init__(self) -> None:
-        self.result_tags["variant"] = self.variant
+    @property
+    def result_tags(self) -> dict[str, int]:
+        """What a result of this task carries besides the episode's fields (`failed_result` adds them too)."""
+        return {"variant": self.variant}
 
     @property
     def episode_id(self) -> str:
