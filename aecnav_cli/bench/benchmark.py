@@ -203,14 +203,7 @@ def _execute_into(cfg: Any, out_dir: Path, progress: Progress | None, record_fra
         outputs = Outputs(frames_dir=folder, recordings_dir=recordings, frames_file=single)
         total, n_done = len(specs), len(specs) - len(todo)
         if pool is not None and todo:
-            # a worker that cannot start fails here, before any progress is drawn
-            startup_s = getattr(cfg.run, "startup_timeout_s", None)
-            if not pool.wait_ready(startup_s):
-                raise AecnavError(
-                    f"no worker process finished building its backends within run.startup_timeout_s="
-                    f"{startup_s:g} s (a backend hanging while it loads?); fix the backend, or raise "
-                    "the limit with --set run.startup_timeout_s=SECONDS"
-                )
+            wait_for_workers(pool, cfg)  # a worker that cannot start fails here, before any progress is drawn
         if progress is not None:
             progress(n_done, total, None)
 
@@ -228,6 +221,17 @@ def _execute_into(cfg: Any, out_dir: Path, progress: Progress | None, record_fra
             pool.close(wait=finished)  # after an error or Ctrl-C, do not wait for queued episodes
         if runner is not None:
             runner.close()
+
+
+def wait_for_workers(pool: LocalPool, cfg: Any) -> None:
+    """Block until one of ``pool``'s workers has built its backends; a one-line error after ``run.startup_timeout_s``."""
+    startup_s = getattr(cfg.run, "startup_timeout_s", None)
+    if not pool.wait_ready(startup_s):
+        raise AecnavError(
+            f"no worker process finished building its backends within run.startup_timeout_s="
+            f"{startup_s:g} s (a backend hanging while it loads?); fix the backend, or raise "
+            "the limit with --set run.startup_timeout_s=SECONDS"
+        )
 
 
 def first_error(out_dir: Path) -> dict | None:

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from aecnav_cli.bench import results as R
-from aecnav_cli.bench.benchmark import check_episode_list, list_episodes, prepare_dir
+from aecnav_cli.bench.benchmark import check_episode_list, list_episodes, prepare_dir, wait_for_workers
 from aecnav_cli.bench.executors import LocalPool
 from aecnav_cli.bench.lock import FolderLock
 from aecnav_cli.bench.runner import EpisodeRunner
@@ -212,12 +212,7 @@ def _run_tasks(cfgs: list[Any], folders: list[Path], progress: VariantProgress |
     pool = LocalPool(first, max(1, min(first.run.workers, len(tasks))), GridRunnerFactory(cfgs, cache_frames))
     finished = False
     try:
-        startup_s = getattr(first.run, "startup_timeout_s", None)
-        if not pool.wait_ready(startup_s):
-            raise AecnavError(
-                f"no worker process finished building its backends within run.startup_timeout_s={startup_s:g} s "
-                "(a backend hanging while it loads?); fix the backend, or raise the limit with --set run.startup_timeout_s=SECONDS"
-            )
+        wait_for_workers(pool, first)
         pool.run_specs(tasks, on_result, kwargs_for)
         finished = True
     finally:
