@@ -83,6 +83,40 @@ def host_cpu() -> str:
     return f"{llvm.get_host_cpu_name()} fma={bool(feats.get('fma'))} avx512f={bool(feats.get('avx512f'))}"
 
 
+DEPTH_ROUNDING_M = 1e-5
+"""On another CPU, depth may differ by float32 rounding (seen: at most 1e-6 m, znver3 against rocketlake)."""
+RGB_ROUNDING = 2
+"""... and a colour channel by this much (the shading's rounding) ..."""
+RGB_FLIPS = 5e-4
+"""... except on at most this fraction of the pixels, where a value near a shading threshold falls on
+the other side of it (seen: at most 4 pixels of a 640 x 480 frame, 1.6e-4 of a 160 x 120 one)."""
+
+
+def differences(got: np.ndarray, want: np.ndarray, key: str, exact: bool) -> str | None:
+    """Why ``got`` is not the recorded ``want`` of fixture key ``key``, or None when it is.
+
+    exact: bit for bit (the CPU the fixture was recorded on); otherwise ids must still be equal, and
+    depth and colour may differ by the rounding of another instruction set (the constants above).
+    """
+    if got.dtype != want.dtype or got.shape != want.shape:
+        return f"{got.dtype}{got.shape} instead of {want.dtype}{want.shape}"
+    if np.array_equal(got, want):
+        return None
+    diff = np.abs(got.astype(np.float64) - want.astype(np.float64))
+    summary = f"{np.count_nonzero(diff)} px differ, max {diff.max():.3g}"
+    if exact:
+        return summary
+    channel = key.rsplit("/", 1)[1]
+    if channel == "depth_m" and diff.max() <= DEPTH_ROUNDING_M:
+        return None
+    if channel == "rgb":
+        flips = np.count_nonzero(diff.max(axis=-1) > RGB_ROUNDING)
+        if flips <= RGB_FLIPS * diff.shape[0] * diff.shape[1]:
+            return None
+        summary += f", {flips} px by more than {RGB_ROUNDING}"
+    return summary
+
+
 def record() -> Path:
     """Store the houses' specs and their frames as rendered by the code of today (atomically)."""
     from aecnav_plugins.sims.procedural.house import generate_house
