@@ -51,7 +51,6 @@ def test_actions_and_velocity_commands_move_the_robot_in_the_episode_frame(bridg
         world.close()
 
 
-@pytest.mark.slow(reason="in the full default suite of a fresh checkout (cold numba caches) its child ignored the Ctrl-C since session 6 (2 of 2 CI runs); alone, and in warm checkouts, it passes: cause not found; see the closing note")
 def test_ctrl_c_stops_the_robot_before_the_program_exits(bridge, tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", "from aecnav_cli.cli import main; main()", "robot", "go2", "--config",
                              "configs/robots/go2-emulator.yaml", "--target", "bathtub", "--url", bridge.url, "--token", TOKEN,

@@ -166,7 +166,6 @@ def test_the_progress_bar_is_drawn_only_once_episodes_run():
     assert "1/3" in buf.getvalue()
 
 
-@pytest.mark.slow(reason="in the full default suite of a fresh checkout (cold numba caches) its child ignored the Ctrl-C since session 6 (2 of 2 CI runs); alone, and in warm checkouts, it passes: cause not found; see the closing note")
 def test_ctrl_c_stops_the_run_and_its_workers_in_one_line_and_keeps_what_finished(tmp_path, plugin_path):
     import signal
     import time
