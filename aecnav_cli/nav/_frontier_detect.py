@@ -64,20 +64,35 @@ def _find(parent, i):
     return i
 
 
-def frontier_candidates(explored: np.ndarray, obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+@nb.njit(cache=True, nogil=True)
+def frontier_candidates(explored, obstacles):
     """Crop cells that are explored, not obstacles, and on the crop's edge or 4-adjacent to an
-    unknown cell: (C,) int64 rows and cols in raster order. explored, obstacles: (h, w) bool."""
-    unknown = ~explored
-    near = np.ones_like(explored)
-    inner = near[1:-1, 1:-1]
-    inner[:] = unknown[:-2, 1:-1]
-    inner |= unknown[2:, 1:-1]
-    inner |= unknown[1:-1, :-2]
-    inner |= unknown[1:-1, 2:]
-    near &= explored
-    near &= ~obstacles
-    r, c = np.nonzero(near)
-    return r.astype(np.int64), c.astype(np.int64)
+    unknown cell: (C,) int64 rows and cols in raster order. explored, obstacles: (h, w) bool.
+    One pass over the crop (the cells a frontier can start from are few: the lists grow as needed)."""
+    h, w = explored.shape
+    cap = 1024
+    rows = np.empty(cap, np.int64)
+    cols = np.empty(cap, np.int64)
+    n = 0
+    for r in range(h):
+        edge_row = r == 0 or r == h - 1
+        for c in range(w):
+            if not explored[r, c] or obstacles[r, c]:
+                continue
+            if not (edge_row or c == 0 or c == w - 1 or not explored[r - 1, c] or not explored[r + 1, c]
+                    or not explored[r, c - 1] or not explored[r, c + 1]):
+                continue
+            if n == cap:
+                cap *= 2
+                grown_r = np.empty(cap, np.int64)
+                grown_c = np.empty(cap, np.int64)
+                grown_r[:n] = rows[:n]
+                grown_c[:n] = cols[:n]
+                rows, cols = grown_r, grown_c
+            rows[n] = r
+            cols[n] = c
+            n += 1
+    return rows[:n].copy(), cols[:n].copy()
 
 
 @nb.njit(cache=True, nogil=True)

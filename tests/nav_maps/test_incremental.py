@@ -54,6 +54,20 @@ def test_frontier_segments_match_the_connected_component_passes_they_replaced(se
     assert (index == -1).all() and nxt >= 1
 
 
+@pytest.mark.parametrize("shape", [(1, 1), (1, 7), (6, 1), (2, 2), (37, 53)])
+def test_frontier_candidates_are_the_explored_free_cells_on_the_edge_or_next_to_unknown(shape):
+    rng = np.random.default_rng(sum(shape))
+    whole_e = rng.random((shape[0] + 4, shape[1] + 6)) < 0.7
+    whole_o = (rng.random(whole_e.shape) < 0.1) & whole_e
+    expl, obst = whole_e[2:-2, 3:-3], whole_o[2:-2, 3:-3]  # a crop: a strided view, as the explorer passes
+    padded = np.pad(~expl, 1, constant_values=True)  # beyond the crop's edge counts as unknown
+    near = padded[:-2, 1:-1] | padded[2:, 1:-1] | padded[1:-1, :-2] | padded[1:-1, 2:]
+    want_r, want_c = np.nonzero(expl & ~obst & near)
+    got_r, got_c = FD.frontier_candidates(expl, obst)
+    assert got_r.dtype == got_c.dtype == np.int64
+    assert got_r.tolist() == want_r.tolist() and got_c.tolist() == want_c.tolist()  # raster order
+
+
 def _corridor():
     """A walled 18 m corridor open at both ends: the west end's rays cannot reach the east end."""
     n = 400
