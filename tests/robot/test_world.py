@@ -16,6 +16,7 @@ from aecnav_cli.checker import check_backend
 from aecnav_cli.kinds import Action, VelocityCommand
 from aecnav_plugins.robots.go2.settings import Go2Settings
 from aecnav_plugins.robots.go2.world import Go2World
+from tests.signals import as_foreground
 
 from .conftest import TOKEN
 
@@ -55,7 +56,7 @@ def test_ctrl_c_stops_the_robot_before_the_program_exits(bridge, tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", "from aecnav_cli.cli import main; main()", "robot", "go2", "--config",
                              "configs/robots/go2-emulator.yaml", "--target", "bathtub", "--url", bridge.url, "--token", TOKEN,
                              "--no-panel", "--out", str(tmp_path / "run")], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env={**os.environ, "COLUMNS": "200"})
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "COLUMNS": "200"}, preexec_fn=as_foreground)
     try:
         for line in proc.stdout:  # wait until the loop drives the robot
             if line.startswith("step") and "initial spin" in line and int(line.split()[1]) >= 3:

@@ -170,13 +170,15 @@ def test_ctrl_c_stops_the_run_and_its_workers_in_one_line_and_keeps_what_finishe
     import signal
     import time
 
+    from tests.signals import as_foreground
+
     from .test_run_processes import _alive, _children
 
     out = tmp_path / "run"
     cfg = _config(tmp_path, {"fault": "hang", "fault_episode": "ep001"}, {})
     proc = subprocess.Popen([sys.executable, "-m", "aecnav_cli.cli", "run", "-c", str(cfg), "-o", str(out), "-w", "1"],
                             cwd=ROOT, env={**os.environ, "PYTHONPATH": plugin_path}, start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=as_foreground)
     try:
         deadline = time.time() + 120
         while time.time() < deadline and not ((out / R.EPISODES_FILE).exists() and _children(proc.pid)):

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.signals import as_foreground
 from tests.viz.viz_fakes import GOAL_CELL, REJECTED_CELL, cell_centre_xy, record_episode
 
 rr = pytest.importorskip("rerun", reason="rerun-sdk is not installed (pip install 'aecnav[viz]')")
@@ -246,7 +247,7 @@ def test_view_rerun_streams_to_a_viewer_on_loopback(tmp_path, monkeypatch):
         port = s.getsockname()[1]
     saved = tmp_path / "received.rrd"
     proc = subprocess.Popen([exe, "--port", str(port), "--bind", "127.0.0.1", "--save", str(saved)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, preexec_fn=as_foreground)
     try:
         deadline = time.monotonic() + 30
         while not RV._listening(port):
