@@ -8,7 +8,8 @@ is not timed), and each frame is timed as in `step_latency.run`: mapping (TopDow
 evidence (no detections) and planning (Explorer.best_frontier + Controller.toward). One more row
 is the 30 x 30 m fully explored map with 13 x 13 unknown pockets of 1.2 m (169 frontiers), timed
 cold (a fresh explorer on a map of unknown changes: everything computed) and repeated (map
-versions that changed no cell, as a frame that sees nothing new: G is reused, the rest recomputed).
+versions that changed no cell of any map, the value map included: the paths, G and the value map's
+spread are reused, S and the choice recomputed).
 """
 
 from __future__ import annotations
@@ -180,7 +181,7 @@ def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 16
         cold.append((now() - a) * 1e3)
     warm = []
     for _ in range(10):
-        maps.touch(())  # a new map version that changed no cell (a frame that saw nothing new)
+        maps.touch((), ())  # a new map version that changed no cell of any map (the value map included)
         a = now()
         explorer.best_frontier(maps, agent, 0.0)
         warm.append((now() - a) * 1e3)
