@@ -125,8 +125,11 @@ def _stats(ms) -> dict:
     return {"median_ms": round(float(np.median(ms)), 3), "p99_ms": round(float(np.percentile(ms, 99)), 3)}
 
 
-def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 160, height: int = 120, clock: str = "wall") -> dict:
-    """Time the stages on each building and on the pocket map; returns the JSON summary."""
+def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 160, height: int = 120, clock: str = "wall",
+                max_candidates: int = 0) -> dict:
+    """Time the stages on each building and on the pocket map; returns the JSON summary.
+
+    max_candidates: ``nav.explore.max_candidates`` (0: every frontier is scored, the default)."""
     from aecnav_cli.kinds import CameraIntrinsics, Observation
     from aecnav_cli.nav._grid_frames import pose_from_xy_yaw, render_depth
     from aecnav_cli.nav.control import Controller
@@ -142,7 +145,7 @@ def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 16
         size = 1000 if side <= 40 else int(math.ceil((side + 12) / 0.05 / 100.0)) * 100
         maps = building_maps(float(side), size)
         walls = building_walls(float(side))
-        explorer, controller = Explorer(ExploreConfig(), maps.cfg), Controller(ControlConfig(initial_spin=False), maps.cfg)
+        explorer, controller = Explorer(ExploreConfig(max_candidates=max_candidates), maps.cfg), Controller(ControlConfig(initial_spin=False), maps.cfg)
         evidence = Evidence(EvidenceConfig())
         evidence.reset()
         k = max(int(round(side / ROOM_M)), 1)
@@ -171,7 +174,7 @@ def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 16
         rows.append({"map": f"{side}x{side} m rooms", "explored_m2": round(area_m2, 1), "frontiers": round(float(np.mean(n_front)), 1),
                      **{k: _stats(v) for k, v in t.items()}, "total": _stats(total)})
     maps, agent = pocket_maps()
-    explorer = Explorer(ExploreConfig(), maps.cfg)
+    explorer = Explorer(ExploreConfig(max_candidates=max_candidates), maps.cfg)
     cold = []
     for _ in range(5):  # cold: a fresh explorer on a changed map each time (the first is left out)
         explorer.reset()
@@ -189,7 +192,7 @@ def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 16
     for name, v in (("30x30 m, 169 pockets, cold", cold[1:]), ("30x30 m, 169 pockets, repeated", warm)):
         rows.append({"map": name, "explored_m2": round(area_m2, 1), "frontiers": len(explorer.frontiers),
                      "planning": _stats(v), "total": _stats(v)})
-    return {"rows": rows, "steps": steps, "image": [height, width], "clock": clock}
+    return {"rows": rows, "steps": steps, "image": [height, width], "clock": clock, "max_candidates": int(max_candidates)}
 
 
 def print_table(out: dict) -> None:

@@ -60,10 +60,11 @@ def _percentiles(ms: np.ndarray) -> dict:
             "p99_ms": round(float(np.percentile(ms, 99)), 3)}
 
 
-def run(frames: dict, size_cells: int = 1000, warmup: int = 3, clock: str = "wall") -> dict:
+def run(frames: dict, size_cells: int = 1000, warmup: int = 3, clock: str = "wall", max_candidates: int = 0) -> dict:
     """Replay ``frames`` (the dict of load_frames) and return the JSON summary.
 
-    clock: "wall" (perf_counter) or "cpu" (this process's CPU time, steadier on a shared machine).
+    clock: "wall" (perf_counter) or "cpu" (this process's CPU time, steadier on a shared machine);
+    max_candidates: ``nav.explore.max_candidates`` (0: every frontier is scored, the default).
     """
     now = time.perf_counter if clock == "wall" else time.process_time
     from aecnav_cli.kinds import Observation
@@ -73,7 +74,7 @@ def run(frames: dict, size_cells: int = 1000, warmup: int = 3, clock: str = "wal
     from aecnav_cli.nav.params import ControlConfig, EvidenceConfig, ExploreConfig, MapConfig
 
     map_cfg = MapConfig(size_cells=size_cells, camera_height=float(frames.get("camera_height", MapConfig().camera_height)))
-    maps, explorer = TopDownMaps(map_cfg), Explorer(ExploreConfig(), map_cfg)
+    maps, explorer = TopDownMaps(map_cfg), Explorer(ExploreConfig(max_candidates=max_candidates), map_cfg)
     controller = Controller(ControlConfig(initial_spin=False), map_cfg)
     note = None
     try:
@@ -124,6 +125,7 @@ def run(frames: dict, size_cells: int = 1000, warmup: int = 3, clock: str = "wal
         "size_cells": int(size_cells),
         "clock": clock,
         "mean_frontiers": round(float(np.mean(n_frontiers)), 2),
+        "max_candidates": int(max_candidates),
     }
     if note:
         out["note"] = note
@@ -145,8 +147,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scaling", action="store_true", help="time each stage against explored area (10 x 10 m to 60 x 60 m) and frontier count")
     ap.add_argument("--plot", default="step_latency_scaling.png", help="with --scaling: where to save the plot")
     ap.add_argument("--scaling-steps", type=int, default=30, help="with --scaling: frames timed per building")
+    ap.add_argument("--max-candidates", type=int, default=0, metavar="K",
+                    help="score only the K frontiers nearest by path (nav.explore.max_candidates; 0 = all, the default)")
     args = ap.parse_args(argv)
     sys.path.insert(0, ".")
+    if args.max_candidates < 0:
+        print("error: --max-candidates needs K >= 0 (0 = every frontier)", file=sys.stderr)
+        return 2
     if args.scaling:
         if args.scaling_steps < 1:
             print("error: --scaling-steps needs N >= 1", file=sys.stderr)
@@ -154,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from _scaling import plot, print_table, run_scaling
 
-        out = run_scaling(steps=args.scaling_steps, clock=args.clock)
+        out = run_scaling(steps=args.scaling_steps, clock=args.clock, max_candidates=args.max_candidates)
         print_table(out)
         try:
             plot(out, args.plot)
@@ -191,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    out = run(frames, size_cells=args.size_cells, warmup=args.warmup, clock=args.clock)
+    out = run(frames, size_cells=args.size_cells, warmup=args.warmup, clock=args.clock, max_candidates=args.max_candidates)
     print(f"{'stage':<10} {'median ms':>10} {'p95 ms':>10} {'p99 ms':>10}   ({out['frames']} frames, {out['image'][1]}x{out['image'][0]}, "
           f"{out['size_cells']}^2 cells, {out['clock']} clock)")
     for k, v in out["stages"].items():

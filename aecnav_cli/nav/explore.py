@@ -13,7 +13,9 @@ Rules the paper leaves open, each with a setting that turns it off: unknown pock
 ``min_pocket_area`` make no frontier; a frontier with G(f) = 0 is not a candidate
 (``drop_zero_gain``); the choice is sticky (``switch_margin``, ``switch_calls``); a target the
 agent stands on is blacklisted (``blacklist_reached``); targets that never get closer are given
-up (``patience_calls``). The per-frontier work is compiled (`_frontier_detect`, `_frontier_kernels`); each
+up (``patience_calls``); ``max_candidates`` (off unless set) scores only the frontiers nearest by path,
+plus the one pursued, so that the per-frontier work stops growing with the building. The
+per-frontier work is compiled (`_frontier_detect`, `_frontier_kernels`); each
 viewpoint's rays are cast once and kept while nothing they read changed (`_gain_table`: viewpoints are
 counted back from the frontier end, ``viewpoint_anchor``, so that they stay put as the agent moves); the
 value map's spread and the end viewpoints' headings are kept where their cells did not change
@@ -198,6 +200,8 @@ class Explorer:
         r0, r1, c0, c1 = known_crop(maps)
         expl = maps.explored[r0:r1, c0:c1]
         blacklist_key = np.asarray(self.blacklist, np.int64).tobytes()
+        if cfg.max_candidates and self.current is not None:
+            blacklist_key += b"pursued" + self.current.target_cell.tobytes()  # the capped set keeps the pursued frontier
         memo = self._geometry
         if memo is not None and memo[0] is field and memo[1] == blacklist_key:
             # the same path field (no explored or obstacle cell changed, same start): the same frontiers,
@@ -272,6 +276,8 @@ class Explorer:
         idx = np.flatnonzero(ok)
         if idx.size == 0:
             return None
+        if 0 < cfg.max_candidates < idx.size:
+            idx = self._nearest(idx, cells, offsets, targets, dist, (r0, c0))
         end_k = int(round(END_LOOK_RADIUS_M / cs))
         tg_g = targets[idx] + (r0, c0)
         known, look = self._end_looks.lookup(maps, tg_g, end_k)
@@ -285,6 +291,22 @@ class Explorer:
         for arr in out:
             arr.flags.writeable = False  # kept for the next call: the frontiers get views of them
         return out
+
+    def _nearest(self, idx: np.ndarray, cells: np.ndarray, offsets: np.ndarray, targets: np.ndarray, dist: np.ndarray,
+                 origin: tuple[int, int]) -> np.ndarray:
+        """``max_candidates`` of the frontiers ``idx`` (ascending), the nearest by path length to their
+        targets (ties: the first), plus the one `_hysteresis` would match to the pursued target, so the
+        cap never makes the agent drop its frontier. Crop cells in, crop-indexed segments out."""
+        d = dist[targets[idx, 0], targets[idx, 1]]
+        keep = idx[np.argsort(d, kind="stable")[: self.cfg.max_candidates]]
+        prev = self.current
+        if prev is not None:
+            rel = (cells + origin - prev.target_cell).astype(np.float64)
+            seg_d = np.minimum.reduceat(np.einsum("ij,ij->i", rel, rel), offsets[:-1])[idx]
+            j = int(np.argmin(seg_d))
+            if math.sqrt(seg_d[j]) * self.map_cfg.cell_size <= MATCH_RADIUS_M and idx[j] not in keep:
+                keep = np.append(keep, idx[j])
+        return np.sort(keep)
 
     def _split(self, seg: np.ndarray, origin: tuple[int, int], max_r: float) -> list[np.ndarray]:
         """`split_segment` of a segment in crop cells, split in global cells (so the pieces do not

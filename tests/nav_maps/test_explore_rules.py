@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pydantic
@@ -110,10 +111,41 @@ def test_small_pockets_make_frontiers_when_the_pocket_filter_is_off():
     assert counts[0.0] == counts[1.0] + 1
 
 
+def _pocket_maps():
+    """benchmarks/_scaling.py's fully explored 30 x 30 m map with 169 unknown pockets, one frontier each."""
+    import importlib.util
+    import sys
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "_scaling.py"
+    spec = importlib.util.spec_from_file_location("_scaling_for_rules", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod.pocket_maps()
+
+
+def test_a_candidate_cap_scores_the_nearest_frontiers_and_keeps_the_pursued_one():
+    from aecnav_cli.nav.explore import Explorer
+
+    maps, agent = _pocket_maps()
+    full = Explorer(ExploreConfig(drop_zero_gain=False), maps.cfg)
+    full.best_frontier(maps, agent, 0.0)
+    capped = Explorer(ExploreConfig(drop_zero_gain=False, max_candidates=10), maps.cfg)
+    capped.best_frontier(maps, agent, 0.0)
+    assert len(full.frontiers) == 169 and len(capped.frontiers) == 10
+    # the ten nearest by path (as a multiset of path lengths: pockets at equal distances may swap)
+    assert sorted(f.cost_m for f in capped.frontiers) == sorted(f.cost_m for f in full.frontiers)[:10]
+    far = max(full.frontiers, key=lambda f: f.cost_m)
+    capped.current = far  # pursuing a frontier far outside the ten: it stays scored, and stays chosen
+    chosen = capped.best_frontier(maps, agent, 0.0)
+    assert len(capped.frontiers) == 11 and np.array_equal(chosen.target_cell, far.target_cell)
+    assert ExploreConfig().max_candidates == 0  # every frontier, as the paper
+
+
 @pytest.mark.parametrize("field, bad", [
     ("lambda_info", -1.0), ("lambda_dist", math.nan), ("ray_range", 0.0), ("ray_step_deg", math.inf),
     ("switch_calls", 0), ("patience_calls", -1), ("semantic_readout", "mean"), ("semantic_norm", "zscore"),
-    ("min_pocket_area", -0.5), ("segment_radius", 0.0),
+    ("min_pocket_area", -0.5), ("segment_radius", 0.0), ("max_candidates", -1),
 ])
 def test_explore_settings_reject_values_outside_their_range(field, bad):
     with pytest.raises(pydantic.ValidationError):

@@ -63,3 +63,15 @@ def test_a_synthetic_walk_through_a_room_grid_replays(capsys):
     assert out["frames"] == 30 and out["image"] == [120, 160] and out["mean_frontiers"] > 0
     assert bench.main(["--synthetic", "5", "--building", "200"]) == 2
     assert "--building" in capsys.readouterr().err
+
+
+def test_the_candidate_cap_reaches_the_replay_and_a_negative_one_is_refused(capsys):
+    bench = _load("step_latency")
+    assert bench.main(["--synthetic", "40", "--building", "20", "--clock", "cpu"]) == 0
+    full = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert bench.main(["--synthetic", "40", "--building", "20", "--clock", "cpu", "--max-candidates", "2"]) == 0
+    capped = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert full["max_candidates"] == 0 and capped["max_candidates"] == 2
+    assert capped["mean_frontiers"] <= 3 < full["mean_frontiers"]  # two nearest, plus the pursued one
+    assert bench.main(["--synthetic", "5", "--max-candidates", "-1"]) == 2
+    assert "--max-candidates" in capsys.readouterr().err
