@@ -67,12 +67,33 @@ def shortest_paths(passable, start_r, start_c):
     Returns ``dist`` (H, W) int32 in units of cell / STRAIGHT_COST (-1 = unreached) and ``parent``
     (H, W) int32 flat index of the previous cell (-1 at the start and where unreached).
     """
+    return _dial(passable, start_r, start_c, np.empty((0, 0), np.int32), 0, -1, 0)
+
+
+@nb.njit(cache=True, nogil=True)
+def shortest_paths_bounded(passable, start_r, start_c, labels, need, must, margin):
+    """`shortest_paths` that stops early: once ``need`` distinct labels (and label ``must``, when >= 0)
+    have a settled cell, it settles ``margin`` units further and stops.
+
+    labels: (H, W) int32, -1 = no label, else 0 <= label < H * W. Cells beyond the stop are unreached
+    (-1) in both outputs, so every reached cell has its exact distance and parent. Searches the whole
+    grid when fewer labels are reachable.
+    """
+    return _dial(passable, start_r, start_c, labels, need, must, margin)
+
+
+@nb.njit(cache=True, nogil=True)
+def _dial(passable, start_r, start_c, labels, need, must, margin):
     h, w = passable.shape
     p = np.ascontiguousarray(passable).reshape(-1)
     dist = np.full(h * w, -1, np.int32)
     parent = np.full(h * w, -1, np.int32)
     if not passable[start_r, start_c]:
         return dist.reshape(h, w), parent.reshape(h, w)
+    bounded = labels.shape[0] == h and labels.shape[1] == w and need > 0
+    lab = labels.reshape(-1) if bounded else np.empty(0, np.int32)
+    seen = np.zeros(h * w if bounded else 0, np.bool_)
+    found, must_found, stop_at = 0, must < 0, np.int64(-1)
     nb_buckets = DIAGONAL_COST + 1
     buckets = np.empty((nb_buckets, h * w + 1), np.int32)
     counts = np.zeros(nb_buckets, np.int64)
@@ -87,6 +108,8 @@ def shortest_paths(passable, start_r, start_c):
     pending = 1
     d = 0
     while pending > 0:
+        if stop_at >= 0 and d > stop_at:
+            break
         b = d % nb_buckets
         i = 0
         while i < counts[b]:
@@ -95,6 +118,15 @@ def shortest_paths(passable, start_r, start_c):
             pending -= 1
             if dist[idx] != d:
                 continue  # a stale entry: the cell was reached cheaper since
+            if bounded and stop_at < 0:
+                lb = lab[idx]
+                if lb >= 0 and not seen[lb]:
+                    seen[lb] = True
+                    found += 1
+                    if lb == must:
+                        must_found = True
+                    if found >= need and must_found:
+                        stop_at = d + margin
             r = idx // w
             c = idx - r * w
             interior = r > 0 and r < h - 1 and c > 0 and c < w - 1
@@ -125,6 +157,13 @@ def shortest_paths(passable, start_r, start_c):
                     pending += 1
         counts[b] = 0
         d += 1
+    if stop_at >= 0 and pending > 0:  # cells left in the buckets hold tentative distances: unreach them
+        for b in range(nb_buckets):
+            for i in range(counts[b]):
+                idx = buckets[b, i]
+                if dist[idx] > stop_at:
+                    dist[idx] = -1
+                    parent[idx] = -1
     return dist.reshape(h, w), parent.reshape(h, w)
 
 

@@ -31,6 +31,8 @@ class PathField:
     """(h, w) int32, flat index of the previous cell (-1 = none)."""
     start: np.ndarray
     """(2,) int, the crop cell the search started from."""
+    complete: bool = True
+    """False when the search stopped early (`paths_from`'s bound): cells beyond it read as unreached."""
 
     def length_m(self, rc: np.ndarray, cell_size: float) -> float:
         """Path length to crop cell rc, metres (inf when unreached)."""
@@ -66,12 +68,18 @@ def known_crop(maps) -> tuple[int, int, int, int]:
     return max(b[0] - 1, 0), min(b[1] + 1, n), max(b[2] - 1, 0), min(b[3] + 1, n)
 
 
-def paths_from(maps, agent_xy: np.ndarray, blocked: np.ndarray | None = None) -> PathField | None:
+def paths_from(maps, agent_xy: np.ndarray, blocked: np.ndarray | None = None, bound: tuple | None = None,
+               need: np.ndarray | None = None) -> PathField | None:
     """Shortest paths on ``maps.navigable & ~blocked`` over the known crop from the agent's cell.
 
     agent_xy: (2,) world metres; blocked: optional (N, N) bool overlay. Returns None when no
     navigable cell lies within START_SEARCH_M of the agent. Cached on ``maps`` per start cell, crop and
     overlay until a map version changes an explored or obstacle cell (`TopDownMaps.touch`).
+
+    bound: ``(labels, count, must, margin)`` of `K.shortest_paths_bounded` (labels on the crop) stops the
+    search early (the explorer's ``max_candidates``); the field is then incomplete. need: a global cell
+    the caller will plan to; a cached incomplete field serves it only when it reached that cell, else
+    the whole search runs. A complete field serves every caller.
     """
     r0, r1, c0, c1 = known_crop(maps)
     if maps.frames == 0 or r0 >= r1 or c0 >= c1:
@@ -89,10 +97,24 @@ def paths_from(maps, agent_xy: np.ndarray, blocked: np.ndarray | None = None) ->
     if start is None:
         return None
     key = ((r0, r1, c0, c1), int(start[0]), int(start[1]), blocked_key)  # touch() drops the cache on a change
+    bound_key = None if bound is None else (int(bound[1]), int(bound[2]), int(bound[3]))
     cached = getattr(maps, "_paths_cache", None)
     if cached is not None and cached[0] == key:
-        return cached[1]
-    dist, parent = K.shortest_paths(nav, int(start[0]), int(start[1]))
-    field = PathField(np.array([r0, c0]), nav, dist, parent, start)
-    maps._paths_cache = (key, field)
+        field = cached[1]
+        if field.complete or (bound_key is not None and cached[2] == bound_key) or (need is not None and _reached(field, need)):
+            return field
+    if bound is None:
+        dist, parent = K.shortest_paths(nav, int(start[0]), int(start[1]))
+    else:
+        labels, count, must, margin = bound
+        dist, parent = K.shortest_paths_bounded(nav, int(start[0]), int(start[1]), labels, int(count), int(must), int(margin))
+    field = PathField(np.array([r0, c0]), nav, dist, parent, start, complete=bound is None)
+    maps._paths_cache = (key, field, bound_key)
     return field
+
+
+def _reached(field: PathField, cell: np.ndarray) -> bool:
+    """Whether the search of ``field`` reached global ``cell``."""
+    r, c = int(cell[0]) - int(field.origin[0]), int(cell[1]) - int(field.origin[1])
+    h, w = field.dist.shape
+    return 0 <= r < h and 0 <= c < w and field.dist[r, c] >= 0

@@ -180,7 +180,7 @@ class Controller:
     def _reach(self, goal_xy, maps: TopDownMaps, agent_xy, overlay):
         """(path field, crop end cell) of the reachable cell nearest the goal, or None."""
         cs = self.map_cfg.cell_size
-        field = paths_from(maps, agent_xy, overlay)
+        field = paths_from(maps, agent_xy, overlay, need=maps.world_to_cell(goal_xy))
         if field is None:
             return None
         goal_rc = maps.world_to_cell(goal_xy) - field.origin

@@ -33,6 +33,7 @@ import numpy as np
 
 from aecnav_cli.nav import _frontier_detect as FD
 from aecnav_cli.nav import _frontier_kernels as FK
+from aecnav_cli.nav import _grid_kernels as GK
 from aecnav_cli.nav._explore_cache import SPLIT_CACHE_SIZE, EndLooks, SpreadTiles
 from aecnav_cli.nav._gain_table import GainTable
 from aecnav_cli.nav._grid_paths import known_crop, paths_from
@@ -50,6 +51,9 @@ NEAR_TARGET_M = 0.25
 (a frontier hugging a wall; small enough that a frontier behind a thin wall does not qualify)."""
 END_LOOK_RADIUS_M = 1.5
 """The last viewpoint faces the mean direction of the unknown cells within this distance."""
+BOUND_MARGIN_M = 2.0
+"""Under ``max_candidates`` the path search goes this far past the last piece it needs, so that
+those pieces' other cells (within 2 x segment_radius of each other) are reached too."""
 TANGENT_HALF_M = 0.25
 """The path tangent at a viewpoint is taken over this distance either side."""
 SWITCH_CALLS = ExploreConfig.model_fields["switch_calls"].default
@@ -165,6 +169,7 @@ class Explorer:
         self._end_looks.reset()
         self._spread.reset()
         self._geometry = None  # (path field, blacklist, frontier geometry) of the last call
+        self._pieces_memo = None  # ((geometry version, crop), frontier pieces) of the last call
         self._stamp_id = 0
         self._stamp.fill(0)
 
@@ -193,12 +198,13 @@ class Explorer:
     def _best(self, maps: TopDownMaps, agent_xy: np.ndarray, blocked: np.ndarray | None) -> Frontier | None:
         cfg, cs = self.cfg, self.map_cfg.cell_size
         self.frontiers = []
-        field = paths_from(maps, agent_xy, blocked)
+        r0, r1, c0, c1 = known_crop(maps)
+        expl = maps.explored[r0:r1, c0:c1]
+        bound = self._bound(maps, expl, (r0, r1, c0, c1)) if cfg.max_candidates and maps.frames and r0 < r1 and c0 < c1 else None
+        field = paths_from(maps, agent_xy, blocked, bound=bound)
         if field is None:
             self.current = None
             return None
-        r0, r1, c0, c1 = known_crop(maps)
-        expl = maps.explored[r0:r1, c0:c1]
         blacklist_key = np.asarray(self.blacklist, np.int64).tobytes()
         if cfg.max_candidates and self.current is not None:
             blacklist_key += b"pursued" + self.current.target_cell.tobytes()  # the capped set keeps the pursued frontier
@@ -247,28 +253,11 @@ class Explorer:
         costs)`` with ``idx`` the segments kept (reachable, not blacklisted); paths and vps global."""
         cfg, cs = self.cfg, self.map_cfg.cell_size
         r0, r1, c0, c1 = crop
-        obst = maps.obstacles[r0:r1, c0:c1]
         dist, parent = field.dist, field.parent
-
-        # Frontier cells: explored, not an obstacle, 4-adjacent to an unknown cell (of a big pocket),
-        # in one compiled pass; pockets are flooded only as far as deciding "big" takes.
-        cand_r, cand_c = FD.frontier_candidates(expl, obst)
-        seg_cells, seg_off, self._mark_next = FD.frontier_segments(
-            expl, cand_r, cand_c, cfg.min_pocket_area / cs**2, cfg.min_frontier_cells,
-            self._mark[r0:r1, c0:c1], self._mark_base(), self._index[r0:r1, c0:c1])
-        if len(seg_off) < 2:
+        pieces = self._pieces(maps, expl, crop)
+        if pieces is None:
             return None
-        max_r = cfg.segment_radius / cs
-        whole = FD.segments_within(seg_cells, seg_off, max_r)
-        if whole.all():
-            cells, offsets = seg_cells, seg_off
-        else:
-            pieces = []
-            for k in range(len(seg_off) - 1):
-                seg = seg_cells[seg_off[k]:seg_off[k + 1]]
-                pieces += [seg] if whole[k] else self._split(seg, (r0, c0), max_r)
-            cells = np.concatenate(pieces).astype(np.int64)
-            offsets = np.cumsum([0] + [len(p) for p in pieces]).astype(np.int64)
+        cells, offsets = pieces
         targets, ok = FK.segment_targets(cells, offsets, dist, int(round(NEAR_TARGET_M / cs)))
         if self.blacklist:
             tg = (targets + (r0, c0))[:, None, :] - np.asarray(self.blacklist)[None, :, :]
@@ -291,6 +280,67 @@ class Explorer:
         for arr in out:
             arr.flags.writeable = False  # kept for the next call: the frontiers get views of them
         return out
+
+    def _pieces(self, maps: TopDownMaps, expl: np.ndarray, crop: tuple[int, int, int, int]):
+        """The frontier pieces on the crop: ``(cells, offsets)`` (crop cells, every segment split to
+        within ``segment_radius``), or None when there is no frontier. Kept until an explored or
+        obstacle cell changes, for the calls that plan again from a map that did not change."""
+        version = getattr(maps, "geometry_version", None)
+        key = None if version is None else (version, crop)
+        if key is not None and self._pieces_memo is not None and self._pieces_memo[0] == key:
+            return self._pieces_memo[1]
+        cfg, cs = self.cfg, self.map_cfg.cell_size
+        r0, r1, c0, c1 = crop
+        obst = maps.obstacles[r0:r1, c0:c1]
+        # Frontier cells: explored, not an obstacle, 4-adjacent to an unknown cell (of a big pocket),
+        # in one compiled pass; pockets are flooded only as far as deciding "big" takes.
+        cand_r, cand_c = FD.frontier_candidates(expl, obst)
+        seg_cells, seg_off, self._mark_next = FD.frontier_segments(
+            expl, cand_r, cand_c, cfg.min_pocket_area / cs**2, cfg.min_frontier_cells,
+            self._mark[r0:r1, c0:c1], self._mark_base(), self._index[r0:r1, c0:c1])
+        if len(seg_off) < 2:
+            self._pieces_memo = (key, None)
+            return None
+        max_r = cfg.segment_radius / cs
+        whole = FD.segments_within(seg_cells, seg_off, max_r)
+        if whole.all():
+            cells, offsets = seg_cells, seg_off
+        else:
+            pieces = []
+            for k in range(len(seg_off) - 1):
+                seg = seg_cells[seg_off[k]:seg_off[k + 1]]
+                pieces += [seg] if whole[k] else self._split(seg, (r0, c0), max_r)
+            cells = np.concatenate(pieces).astype(np.int64)
+            offsets = np.cumsum([0] + [len(p) for p in pieces]).astype(np.int64)
+        for arr in (cells, offsets):
+            arr.flags.writeable = False
+        self._pieces_memo = (key, (cells, offsets))
+        return cells, offsets
+
+    def _bound(self, maps: TopDownMaps, expl: np.ndarray, crop: tuple[int, int, int, int]):
+        """The stop of the path search under ``max_candidates`` (`paths_from`'s bound), or None.
+
+        Each piece's cells, and for a piece with no navigable cell the square its target may fall back
+        to, carry the piece's index; the search stops BOUND_MARGIN_M past the first cell of the
+        max_candidates-th piece it reaches (plus one per blacklisted target, which may be among them),
+        and not before the pursued piece is reached."""
+        pieces = self._pieces(maps, expl, crop)
+        if pieces is None:
+            return None
+        cells, offsets = pieces
+        r0, r1, c0, c1 = crop
+        cs = self.map_cfg.cell_size
+        labels = np.full((r1 - r0, c1 - c0), -1, np.int32)
+        FK.label_pieces(cells, offsets, maps.navigable[r0:r1, c0:c1], int(round(NEAR_TARGET_M / cs)), labels)
+        must = -1
+        if self.current is not None:
+            rel = (cells + (r0, c0) - self.current.target_cell).astype(np.float64)
+            seg_d = np.minimum.reduceat(np.einsum("ij,ij->i", rel, rel), offsets[:-1])
+            j = int(np.argmin(seg_d))
+            if math.sqrt(seg_d[j]) * cs <= MATCH_RADIUS_M:
+                must = j
+        margin = int(round(BOUND_MARGIN_M / cs * GK.STRAIGHT_COST))
+        return labels, self.cfg.max_candidates + len(self.blacklist), must, margin
 
     def _nearest(self, idx: np.ndarray, cells: np.ndarray, offsets: np.ndarray, targets: np.ndarray, dist: np.ndarray,
                  origin: tuple[int, int]) -> np.ndarray:

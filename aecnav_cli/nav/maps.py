@@ -156,6 +156,8 @@ class TopDownMaps:
         self.version = getattr(self, "version", 0) + 1
         if changed != ():
             self._paths_cache = None
+            self.geometry_version = self.version
+            """The last version that changed an explored or obstacle cell (what frontiers and paths follow)."""
         if changed == ():
             reblocked = np.zeros((0, 2), np.int64)
         for log, item in ((self.change_log, changed), (self.value_log, value_changed), (self.reblock_log, reblocked)):
