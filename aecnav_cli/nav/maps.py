@@ -12,6 +12,7 @@ map fuses into), and the navigable map re-inflated in that window only.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import cv2
@@ -25,6 +26,7 @@ VALUE_MIN_CONFIDENCE_IN_CONE = 0.25
 """VLFM's floor of the cone confidence: cos^2 falls to 0 at the FOV edge; it is remapped to [0.25, 1]."""
 CHANGE_LOG_LENGTH = 64
 """Versions `TopDownMaps.change_log` remembers; a consumer further behind treats everything as changed."""
+_GEOMETRY_VERSIONS = itertools.count(1)
 START_FREE_RADIUS_M = 0.5
 """At the first frame a disk of this radius around the camera is free and explored: the camera sees
 no floor that close, and planning must work from step 0."""
@@ -156,8 +158,9 @@ class TopDownMaps:
         self.version = getattr(self, "version", 0) + 1
         if changed != ():
             self._paths_cache = None
-            self.geometry_version = self.version
-            """The last version that changed an explored or obstacle cell (what frontiers and paths follow)."""
+            self.geometry_version = next(_GEOMETRY_VERSIONS)
+            """Changes with every version that changes an explored or obstacle cell (what frontiers and
+            paths follow); unique across all maps of the process, so a cache keyed by it cannot mix two maps."""
         if changed == ():
             reblocked = np.zeros((0, 2), np.int64)
         for log, item in ((self.change_log, changed), (self.value_log, value_changed), (self.reblock_log, reblocked)):

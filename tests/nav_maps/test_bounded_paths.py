@@ -81,3 +81,18 @@ def test_the_capped_explorer_searches_part_of_the_map_and_the_controller_all_of_
     whole = maps._paths_cache[1]
     assert whole.complete and whole.dist[tuple(far - whole.origin)] > 0 and not ctl.blocked  # the far end: the whole search
     assert paths_from(maps, agent, bound=(None, 2, -1, 0)) is whole  # and the whole search serves the explorer too
+
+
+def test_the_kept_frontier_pieces_never_mix_two_maps():
+    first = _long_hall()
+    explored, obstacles = first.explored.copy(), first.obstacles.copy()
+    explored[60:100, 100:110] = True  # a side room: other frontiers on a map of the same size
+    second = hand_maps(explored, obstacles)
+    agent = first.cell_to_world(np.array([120, 30]))
+    ex = Explorer(ExploreConfig(), first.cfg)
+    ex.best_frontier(first, agent, 0.0)
+    ex.best_frontier(second, agent, 0.0)
+    fresh = Explorer(ExploreConfig(), second.cfg)
+    fresh.best_frontier(second, agent, 0.0)
+    assert sorted(map(len, (f.cells for f in ex.frontiers))) == sorted(map(len, (f.cells for f in fresh.frontiers)))
+    assert len(ex.frontiers) == len(fresh.frontiers) > 0
