@@ -126,10 +126,10 @@ def _stats(ms) -> dict:
 
 
 def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 160, height: int = 120, clock: str = "wall",
-                max_candidates: int = 0) -> dict:
+                max_candidates: int | None = None) -> dict:
     """Time the stages on each building and on the pocket map; returns the JSON summary.
 
-    max_candidates: ``nav.explore.max_candidates`` (0: every frontier is scored, the default)."""
+    max_candidates: ``nav.explore.max_candidates`` (None: the default; 0: every frontier is scored)."""
     from aecnav_cli.kinds import CameraIntrinsics, Observation
     from aecnav_cli.nav._grid_frames import pose_from_xy_yaw, render_depth
     from aecnav_cli.nav.control import Controller
@@ -138,6 +138,7 @@ def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 16
     from aecnav_cli.nav.params import ControlConfig, EvidenceConfig, ExploreConfig
 
     now = time.perf_counter if clock == "wall" else time.process_time
+    explore_cfg = ExploreConfig() if max_candidates is None else ExploreConfig(max_candidates=max_candidates)
     cam = CameraIntrinsics.from_hfov(width, height, 79.0)
     rgb0 = np.zeros((height, width, 3), np.uint8)
     rows = []
@@ -145,7 +146,7 @@ def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 16
         size = 1000 if side <= 40 else int(math.ceil((side + 12) / 0.05 / 100.0)) * 100
         maps = building_maps(float(side), size)
         walls = building_walls(float(side))
-        explorer, controller = Explorer(ExploreConfig(max_candidates=max_candidates), maps.cfg), Controller(ControlConfig(initial_spin=False), maps.cfg)
+        explorer, controller = Explorer(explore_cfg, maps.cfg), Controller(ControlConfig(initial_spin=False), maps.cfg)
         evidence = Evidence(EvidenceConfig())
         evidence.reset()
         k = max(int(round(side / ROOM_M)), 1)
@@ -174,7 +175,7 @@ def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 16
         rows.append({"map": f"{side}x{side} m rooms", "explored_m2": round(area_m2, 1), "frontiers": round(float(np.mean(n_front)), 1),
                      **{k: _stats(v) for k, v in t.items()}, "total": _stats(total)})
     maps, agent = pocket_maps()
-    explorer = Explorer(ExploreConfig(max_candidates=max_candidates), maps.cfg)
+    explorer = Explorer(explore_cfg, maps.cfg)
     cold = []
     for _ in range(5):  # cold: a fresh explorer on a changed map each time (the first is left out)
         explorer.reset()
@@ -192,7 +193,7 @@ def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 16
     for name, v in (("30x30 m, 169 pockets, cold", cold[1:]), ("30x30 m, 169 pockets, repeated", warm)):
         rows.append({"map": name, "explored_m2": round(area_m2, 1), "frontiers": len(explorer.frontiers),
                      "planning": _stats(v), "total": _stats(v)})
-    return {"rows": rows, "steps": steps, "image": [height, width], "clock": clock, "max_candidates": int(max_candidates)}
+    return {"rows": rows, "steps": steps, "image": [height, width], "clock": clock, "max_candidates": explore_cfg.max_candidates}
 
 
 def print_table(out: dict) -> None:

@@ -60,21 +60,28 @@ def _percentiles(ms: np.ndarray) -> dict:
             "p99_ms": round(float(np.percentile(ms, 99)), 3)}
 
 
-def run(frames: dict, size_cells: int = 1000, warmup: int = 3, clock: str = "wall", max_candidates: int = 0) -> dict:
+def _explore_config(max_candidates: int | None):
+    """The explorer's settings: the defaults, with ``max_candidates`` when given."""
+    from aecnav_cli.nav.params import ExploreConfig
+
+    return ExploreConfig() if max_candidates is None else ExploreConfig(max_candidates=max_candidates)
+
+
+def run(frames: dict, size_cells: int = 1000, warmup: int = 3, clock: str = "wall", max_candidates: int | None = None) -> dict:
     """Replay ``frames`` (the dict of load_frames) and return the JSON summary.
 
     clock: "wall" (perf_counter) or "cpu" (this process's CPU time, steadier on a shared machine);
-    max_candidates: ``nav.explore.max_candidates`` (0: every frontier is scored, the default).
+    max_candidates: ``nav.explore.max_candidates`` (None: the default; 0: every frontier is scored).
     """
     now = time.perf_counter if clock == "wall" else time.process_time
     from aecnav_cli.kinds import Observation
     from aecnav_cli.nav.control import Controller
     from aecnav_cli.nav.explore import Explorer
     from aecnav_cli.nav.maps import TopDownMaps
-    from aecnav_cli.nav.params import ControlConfig, EvidenceConfig, ExploreConfig, MapConfig
+    from aecnav_cli.nav.params import ControlConfig, EvidenceConfig, MapConfig
 
     map_cfg = MapConfig(size_cells=size_cells, camera_height=float(frames.get("camera_height", MapConfig().camera_height)))
-    maps, explorer = TopDownMaps(map_cfg), Explorer(ExploreConfig(max_candidates=max_candidates), map_cfg)
+    maps, explorer = TopDownMaps(map_cfg), Explorer(_explore_config(max_candidates), map_cfg)
     controller = Controller(ControlConfig(initial_spin=False), map_cfg)
     note = None
     try:
@@ -125,7 +132,7 @@ def run(frames: dict, size_cells: int = 1000, warmup: int = 3, clock: str = "wal
         "size_cells": int(size_cells),
         "clock": clock,
         "mean_frontiers": round(float(np.mean(n_frontiers)), 2),
-        "max_candidates": int(max_candidates),
+        "max_candidates": explorer.cfg.max_candidates,
     }
     if note:
         out["note"] = note
@@ -147,11 +154,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scaling", action="store_true", help="time each stage against explored area (10 x 10 m to 60 x 60 m) and frontier count")
     ap.add_argument("--plot", default="step_latency_scaling.png", help="with --scaling: where to save the plot")
     ap.add_argument("--scaling-steps", type=int, default=30, help="with --scaling: frames timed per building")
-    ap.add_argument("--max-candidates", type=int, default=0, metavar="K",
-                    help="score only the K frontiers nearest by path (nav.explore.max_candidates; 0 = all, the default)")
+    ap.add_argument("--max-candidates", type=int, default=None, metavar="K",
+                    help="score only the K frontiers nearest by path (nav.explore.max_candidates, default 24; 0 = all, as the paper)")
     args = ap.parse_args(argv)
     sys.path.insert(0, ".")
-    if args.max_candidates < 0:
+    if args.max_candidates is not None and args.max_candidates < 0:
         print("error: --max-candidates needs K >= 0 (0 = every frontier)", file=sys.stderr)
         return 2
     if args.scaling:

@@ -77,9 +77,11 @@ def paths_from(maps, agent_xy: np.ndarray, blocked: np.ndarray | None = None, bo
     overlay until a map version changes an explored or obstacle cell (`TopDownMaps.touch`).
 
     bound: ``(labels, count, must, margin)`` of `K.shortest_paths_bounded` (labels on the crop) stops the
-    search early (the explorer's ``max_candidates``); the field is then incomplete. need: a global cell
-    the caller will plan to; a cached incomplete field serves it only when it reached that cell, else
-    the whole search runs. A complete field serves every caller.
+    search early (the explorer's ``max_candidates``); the field is then incomplete. A cached field
+    serves every later bounded call on the same map, start and overlay (the explorer's next call, whose
+    pursued frontier came from it). need: a global cell the caller will plan to; a cached incomplete
+    field serves it only when it reached that cell, else the whole search runs. A complete field
+    serves every caller.
     """
     r0, r1, c0, c1 = known_crop(maps)
     if maps.frames == 0 or r0 >= r1 or c0 >= c1:
@@ -97,11 +99,10 @@ def paths_from(maps, agent_xy: np.ndarray, blocked: np.ndarray | None = None, bo
     if start is None:
         return None
     key = ((r0, r1, c0, c1), int(start[0]), int(start[1]), blocked_key)  # touch() drops the cache on a change
-    bound_key = None if bound is None else (int(bound[1]), int(bound[2]), int(bound[3]))
     cached = getattr(maps, "_paths_cache", None)
     if cached is not None and cached[0] == key:
         field = cached[1]
-        if field.complete or (bound_key is not None and cached[2] == bound_key) or (need is not None and _reached(field, need)):
+        if field.complete or bound is not None or (need is not None and _reached(field, need)):
             return field
     if bound is None:
         dist, parent = K.shortest_paths(nav, int(start[0]), int(start[1]))
@@ -109,7 +110,7 @@ def paths_from(maps, agent_xy: np.ndarray, blocked: np.ndarray | None = None, bo
         labels, count, must, margin = bound
         dist, parent = K.shortest_paths_bounded(nav, int(start[0]), int(start[1]), labels, int(count), int(must), int(margin))
     field = PathField(np.array([r0, c0]), nav, dist, parent, start, complete=bound is None)
-    maps._paths_cache = (key, field, bound_key)
+    maps._paths_cache = (key, field)
     return field
 
 

@@ -13,9 +13,9 @@ Rules the paper leaves open, each with a setting that turns it off: unknown pock
 ``min_pocket_area`` make no frontier; a frontier with G(f) = 0 is not a candidate
 (``drop_zero_gain``); the choice is sticky (``switch_margin``, ``switch_calls``); a target the
 agent stands on is blacklisted (``blacklist_reached``); targets that never get closer are given
-up (``patience_calls``); ``max_candidates`` (off unless set) scores only the frontiers nearest by path,
-plus the one pursued, so that the per-frontier work stops growing with the building. The
-per-frontier work is compiled (`_frontier_detect`, `_frontier_kernels`); each
+up (``patience_calls``); only the ``max_candidates`` frontiers nearest by path are scored, plus the
+one pursued, and the path search stops past them, so that the work stops growing with the number of
+frontiers (0 scores every frontier). The per-frontier work is compiled (`_frontier_detect`, `_frontier_kernels`); each
 viewpoint's rays are cast once and kept while nothing they read changed (`_gain_table`: viewpoints are
 counted back from the frontier end, ``viewpoint_anchor``, so that they stay put as the agent moves); the
 value map's spread and the end viewpoints' headings are kept where their cells did not change

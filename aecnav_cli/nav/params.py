@@ -125,9 +125,9 @@ class ExploreConfig(_Section):
         "utility", description="utility: argmax U(f); nearest: the closest frontier by path length (CoW-style)"
     )
     max_candidates: int = Field(
-        0, ge=0, le=100000,
-        description="score only this many frontiers, the nearest by path length (plus the one being pursued); 0 = all, as the "
-        "paper's Eq. 8 (not in the paper: bounds the per-frontier work in large buildings and changes choices where it binds)"
+        24, ge=0, le=100000,
+        description="score only this many frontiers, the nearest by path (plus the one pursued), and stop the path search past "
+        "them (not in the paper: bounds planning in large buildings); 0 = every frontier, as Eq. 8"
     )
 
 

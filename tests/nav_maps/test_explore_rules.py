@@ -128,7 +128,7 @@ def test_a_candidate_cap_scores_the_nearest_frontiers_and_keeps_the_pursued_one(
     from aecnav_cli.nav.explore import Explorer
 
     maps, agent = _pocket_maps()
-    full = Explorer(ExploreConfig(drop_zero_gain=False), maps.cfg)
+    full = Explorer(ExploreConfig(drop_zero_gain=False, max_candidates=0), maps.cfg)
     full.best_frontier(maps, agent, 0.0)
     capped = Explorer(ExploreConfig(drop_zero_gain=False, max_candidates=10), maps.cfg)
     capped.best_frontier(maps, agent, 0.0)
@@ -139,7 +139,7 @@ def test_a_candidate_cap_scores_the_nearest_frontiers_and_keeps_the_pursued_one(
     capped.current = far  # pursuing a frontier far outside the ten: it stays scored, and stays chosen
     chosen = capped.best_frontier(maps, agent, 0.0)
     assert len(capped.frontiers) == 11 and np.array_equal(chosen.target_cell, far.target_cell)
-    assert ExploreConfig().max_candidates == 0  # every frontier, as the paper
+    assert ExploreConfig().max_candidates == 24 and len(full.frontiers) > 24  # so the default caps this map
 
 
 @pytest.mark.parametrize("field, bad", [

@@ -238,16 +238,17 @@ def test_the_value_spread_from_tiles_equals_the_whole_map_spread_frame_after_fra
     assert ex._spread.spread(maps) == 0.0
 
 
-def test_a_frame_that_changed_no_cell_reuses_the_paths_and_frontiers_and_a_change_does_not(monkeypatch):
+@pytest.mark.parametrize("cap, kernel", [(0, "shortest_paths"), (24, "shortest_paths_bounded")])
+def test_a_frame_that_changed_no_cell_reuses_the_paths_and_frontiers_and_a_change_does_not(monkeypatch, cap, kernel):
     from aecnav_cli.nav import _grid_kernels as K
 
     boxes = box_room(3.0, 2.0)
     frames = spin_frames(boxes, 0.0, 0.0, n=3)
     maps = mapped(boxes, frames[:2])
-    ex = Explorer(ExploreConfig(), maps.cfg)
+    ex = Explorer(ExploreConfig(max_candidates=cap), maps.cfg)
     searches, detections = [], []
-    real_search, real_detect = K.shortest_paths, FD.frontier_candidates
-    monkeypatch.setattr(K, "shortest_paths", lambda *a: searches.append(1) or real_search(*a))
+    real_search, real_detect = getattr(K, kernel), FD.frontier_candidates
+    monkeypatch.setattr(K, kernel, lambda *a: searches.append(1) or real_search(*a))
     monkeypatch.setattr(FD, "frontier_candidates", lambda *a: detections.append(1) or real_detect(*a))
     xy = np.zeros(2)
     first = ex.best_frontier(maps, xy, 0.0)
@@ -261,7 +262,7 @@ def test_a_frame_that_changed_no_cell_reuses_the_paths_and_frontiers_and_a_chang
     with pytest.raises(ValueError):
         again.path_cells[0, 0] = -1  # the kept arrays are read-only: no caller can corrupt the next call's
     # a fresh explorer on the same maps agrees with the reused result
-    fresh = Explorer(ExploreConfig(), maps.cfg)
+    fresh = Explorer(ExploreConfig(max_candidates=cap), maps.cfg)
     fresh.best_frontier(maps, xy, 0.0)
     assert [(tuple(f.target_cell), f.info_gain, f.cost_m) for f in fresh.frontiers] == [b[:3] for b in before]
     # a frame that changes cells: searched and detected again
