@@ -47,42 +47,6 @@ def pairwise_sum(a):
 
 
 @nb.njit(cache=True, nogil=True)
-def label_pieces(cells, offsets, navigable, near_k, labels):
-    """labels[cell] = s for every cell of piece s (the explorer's bounded path search counts pieces by
-    them); a piece with no navigable cell also labels the unlabelled navigable cells of the square of
-    half-side near_k around its cell nearest its mean, where `segment_targets` finds its target.
-
-    cells: (K, 2) int64 crop cells; offsets: (S + 1,) int64; navigable: (h, w) bool; labels: (h, w)
-    int32, -1 where unlabelled (written in place)."""
-    h, w = labels.shape
-    for s in range(offsets.shape[0] - 1):
-        a, b = offsets[s], offsets[s + 1]
-        any_nav = False
-        sr = 0.0
-        sc = 0.0
-        for i in range(a, b):
-            r, c = cells[i, 0], cells[i, 1]
-            labels[r, c] = s
-            any_nav = any_nav or navigable[r, c]
-            sr += r
-            sc += c
-        if any_nav:
-            continue
-        mr = sr / (b - a)
-        mc = sc / (b - a)
-        best, bi = np.inf, a
-        for i in range(a, b):
-            d = (cells[i, 0] - mr) ** 2 + (cells[i, 1] - mc) ** 2
-            if d < best:
-                best, bi = d, i
-        r, c = cells[bi, 0], cells[bi, 1]
-        for rr in range(max(r - near_k, 0), min(r + near_k + 1, h)):
-            for cc in range(max(c - near_k, 0), min(c + near_k + 1, w)):
-                if labels[rr, cc] < 0 and navigable[rr, cc]:
-                    labels[rr, cc] = s
-
-
-@nb.njit(cache=True, nogil=True)
 def segment_targets(cells, offsets, dist, near_k):
     """The navigable cell each segment is driven to.
 

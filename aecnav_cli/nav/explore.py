@@ -15,45 +15,37 @@ Rules the paper leaves open, each with a setting that turns it off: unknown pock
 agent stands on is blacklisted (``blacklist_reached``); targets that never get closer are given
 up (``patience_calls``); only the ``max_candidates`` frontiers nearest by path are scored, plus the
 one pursued, and the path search stops past them, so that the work stops growing with the number of
-frontiers (0 scores every frontier). The per-frontier work is compiled (`_frontier_detect`, `_frontier_kernels`); each
-viewpoint's rays are cast once and kept while nothing they read changed (`_gain_table`: viewpoints are
-counted back from the frontier end, ``viewpoint_anchor``, so that they stay put as the agent moves); the
-value map's spread and the end viewpoints' headings are kept where their cells did not change
-(`_explore_cache`), and a long segment's split by its cells; and after a frame that changed no explored or obstacle cell from the same
-start cell, the frontiers, paths and viewpoints of the last call are reused whole (only S and the choice
-are recomputed).
+frontiers (0 scores every frontier). The frontier pieces and that stop are `_explore_pieces`'s; the
+per-frontier work is compiled (`_frontier_detect`, `_frontier_kernels`); each viewpoint's rays are
+cast once and kept while nothing they read changed (`_gain_table`: viewpoints are counted back from
+the frontier end, ``viewpoint_anchor``, so that they stay put as the agent moves); the value map's
+spread and the end viewpoints' headings are kept where their cells did not change
+(`_explore_cache`); the pieces are kept until an explored or obstacle cell changes, and a long
+segment's split by its cells; and after a frame that changed no explored or obstacle cell from the
+same start cell, the frontiers, paths and viewpoints of the last call are reused whole (only S and
+the choice are recomputed).
 All work is done on the bounding box of known cells."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from aecnav_cli.nav import _frontier_detect as FD
 from aecnav_cli.nav import _frontier_kernels as FK
-from aecnav_cli.nav import _grid_kernels as GK
-from aecnav_cli.nav._explore_cache import SPLIT_CACHE_SIZE, EndLooks, SpreadTiles
+from aecnav_cli.nav._explore_cache import EndLooks, SpreadTiles
+from aecnav_cli.nav._explore_pieces import MATCH_RADIUS_M, NEAR_TARGET_M, FrontierPieces, nearest
 from aecnav_cli.nav._gain_table import GainTable
 from aecnav_cli.nav._grid_paths import known_crop, paths_from
 from aecnav_cli.nav.maps import TopDownMaps, disk_kernel
 from aecnav_cli.nav.params import ExploreConfig, MapConfig
 
-MATCH_RADIUS_M = 1.0
-"""The previous frontier is the one with a cell within this distance of the previous target cell."""
 REACHED_RADIUS_M = 0.3
 """An agent this close to the chosen target while the frontier persists blacklists that target."""
 BLACKLIST_RADIUS_M = 0.5
 """Frontiers whose target cell lies this close to a blacklisted point are skipped."""
-NEAR_TARGET_M = 0.25
-"""A segment with no reachable cell is driven to the reachable cell nearest its centre within this
-(a frontier hugging a wall; small enough that a frontier behind a thin wall does not qualify)."""
 END_LOOK_RADIUS_M = 1.5
 """The last viewpoint faces the mean direction of the unknown cells within this distance."""
-BOUND_MARGIN_M = 2.0
-"""Under ``max_candidates`` the path search goes this far past the last piece it needs, so that
-those pieces' other cells (within 2 x segment_radius of each other) are reached too."""
 TANGENT_HALF_M = 0.25
 """The path tangent at a viewpoint is taken over this distance either side."""
 SWITCH_CALLS = ExploreConfig.model_fields["switch_calls"].default
@@ -112,24 +104,6 @@ def floored(x: np.ndarray, spread: float) -> np.ndarray:
     return (x - lo) / rng
 
 
-def split_segment(cells: np.ndarray, max_radius_cells: float) -> list[np.ndarray]:
-    """Split a frontier segment in halves across its principal axis until every piece's cells lie
-    within ``max_radius_cells`` of the piece's mean (as ApexNav/FUEL split large frontiers), so a
-    long frontier offers several targets. cells: (K, 2) int -> list of (K_i, 2)."""
-    out, todo = [], [cells]
-    while todo:
-        c = todo.pop()
-        mean = c.mean(axis=0)
-        d = c - mean
-        if len(c) < 4 or np.max(np.einsum("ij,ij->i", d, d)) <= max_radius_cells**2:
-            out.append(c)
-            continue
-        axis = np.linalg.eigh(d.T @ d)[1][:, -1]
-        side = d @ axis > 0
-        todo += [c[side], c[~side]]
-    return out
-
-
 def path_length_cells(path: np.ndarray) -> np.ndarray:
     """(P, 2) cells -> (P,) cumulative arc length in cells (0 at the first cell)."""
     if len(path) < 2:
@@ -146,12 +120,9 @@ class Explorer:
         self.map_cfg = map_cfg or MapConfig()
         n = self.map_cfg.size_cells
         self._stamp = np.zeros((n, n), np.int32)
-        self._mark = np.zeros((n, n), np.int32)  # pocket flood ids (FK.frontier_segments)
-        self._index = np.full((n, n), -1, np.int32)  # frontier cell -> index scratch, kept all -1
-        self._mark_next = 1
+        self._pieces = FrontierPieces(self.cfg, self.map_cfg)
         self._gains = GainTable(n)
         self._end_looks = EndLooks()
-        self._splits: dict[bytes, list[np.ndarray]] = {}  # global cells of a segment -> its pieces (global)
         self._spread = SpreadTiles(n)
         self._semantic_disk = disk_kernel(self.cfg.semantic_radius / self.map_cfg.cell_size).astype(bool)
         self.reset()
@@ -169,7 +140,7 @@ class Explorer:
         self._end_looks.reset()
         self._spread.reset()
         self._geometry = None  # (path field, blacklist, frontier geometry) of the last call
-        self._pieces_memo = None  # ((geometry version, crop), frontier pieces) of the last call
+        self._pieces.reset()
         self._stamp_id = 0
         self._stamp.fill(0)
 
@@ -200,7 +171,10 @@ class Explorer:
         self.frontiers = []
         r0, r1, c0, c1 = known_crop(maps)
         expl = maps.explored[r0:r1, c0:c1]
-        bound = self._bound(maps, expl, (r0, r1, c0, c1)) if cfg.max_candidates and maps.frames and r0 < r1 and c0 < c1 else None
+        bound = None
+        if cfg.max_candidates and maps.frames and r0 < r1 and c0 < c1:
+            pursued = None if self.current is None else self.current.target_cell
+            bound = self._pieces.bound(maps, expl, (r0, r1, c0, c1), pursued, len(self.blacklist))
         field = paths_from(maps, agent_xy, blocked, bound=bound)
         if field is None:
             self.current = None
@@ -254,7 +228,7 @@ class Explorer:
         cfg, cs = self.cfg, self.map_cfg.cell_size
         r0, r1, c0, c1 = crop
         dist, parent = field.dist, field.parent
-        pieces = self._pieces(maps, expl, crop)
+        pieces = self._pieces.pieces(maps, expl, crop)
         if pieces is None:
             return None
         cells, offsets = pieces
@@ -266,7 +240,8 @@ class Explorer:
         if idx.size == 0:
             return None
         if 0 < cfg.max_candidates < idx.size:
-            idx = self._nearest(idx, cells, offsets, targets, dist, (r0, c0))
+            pursued = None if self.current is None else self.current.target_cell
+            idx = nearest(idx, cells, offsets, targets, dist, (r0, c0), cfg.max_candidates, pursued, cs)
         end_k = int(round(END_LOOK_RADIUS_M / cs))
         tg_g = targets[idx] + (r0, c0)
         known, look = self._end_looks.lookup(maps, tg_g, end_k)
@@ -280,97 +255,6 @@ class Explorer:
         for arr in out:
             arr.flags.writeable = False  # kept for the next call: the frontiers get views of them
         return out
-
-    def _pieces(self, maps: TopDownMaps, expl: np.ndarray, crop: tuple[int, int, int, int]):
-        """The frontier pieces on the crop: ``(cells, offsets)`` (crop cells, every segment split to
-        within ``segment_radius``), or None when there is no frontier. Kept until an explored or
-        obstacle cell changes, for the calls that plan again from a map that did not change."""
-        version = getattr(maps, "geometry_version", None)
-        key = None if version is None else (version, crop)
-        if key is not None and self._pieces_memo is not None and self._pieces_memo[0] == key:
-            return self._pieces_memo[1]
-        cfg, cs = self.cfg, self.map_cfg.cell_size
-        r0, r1, c0, c1 = crop
-        obst = maps.obstacles[r0:r1, c0:c1]
-        # Frontier cells: explored, not an obstacle, 4-adjacent to an unknown cell (of a big pocket),
-        # in one compiled pass; pockets are flooded only as far as deciding "big" takes.
-        cand_r, cand_c = FD.frontier_candidates(expl, obst)
-        seg_cells, seg_off, self._mark_next = FD.frontier_segments(
-            expl, cand_r, cand_c, cfg.min_pocket_area / cs**2, cfg.min_frontier_cells,
-            self._mark[r0:r1, c0:c1], self._mark_base(), self._index[r0:r1, c0:c1])
-        if len(seg_off) < 2:
-            self._pieces_memo = (key, None)
-            return None
-        max_r = cfg.segment_radius / cs
-        whole = FD.segments_within(seg_cells, seg_off, max_r)
-        if whole.all():
-            cells, offsets = seg_cells, seg_off
-        else:
-            pieces = []
-            for k in range(len(seg_off) - 1):
-                seg = seg_cells[seg_off[k]:seg_off[k + 1]]
-                pieces += [seg] if whole[k] else self._split(seg, (r0, c0), max_r)
-            cells = np.concatenate(pieces).astype(np.int64)
-            offsets = np.cumsum([0] + [len(p) for p in pieces]).astype(np.int64)
-        for arr in (cells, offsets):
-            arr.flags.writeable = False
-        self._pieces_memo = (key, (cells, offsets))
-        return cells, offsets
-
-    def _bound(self, maps: TopDownMaps, expl: np.ndarray, crop: tuple[int, int, int, int]):
-        """The stop of the path search under ``max_candidates`` (`paths_from`'s bound), or None.
-
-        Each piece's cells, and for a piece with no navigable cell the square its target may fall back
-        to, carry the piece's index; the search stops BOUND_MARGIN_M past the first cell of the
-        max_candidates-th piece it reaches (plus one per blacklisted target, which may be among them),
-        and not before the pursued piece is reached."""
-        pieces = self._pieces(maps, expl, crop)
-        if pieces is None:
-            return None
-        cells, offsets = pieces
-        r0, r1, c0, c1 = crop
-        cs = self.map_cfg.cell_size
-        labels = np.full((r1 - r0, c1 - c0), -1, np.int32)
-        FK.label_pieces(cells, offsets, maps.navigable[r0:r1, c0:c1], int(round(NEAR_TARGET_M / cs)), labels)
-        must = -1
-        if self.current is not None:
-            rel = (cells + (r0, c0) - self.current.target_cell).astype(np.float64)
-            seg_d = np.minimum.reduceat(np.einsum("ij,ij->i", rel, rel), offsets[:-1])
-            j = int(np.argmin(seg_d))
-            if math.sqrt(seg_d[j]) * cs <= MATCH_RADIUS_M:
-                must = j
-        margin = int(round(BOUND_MARGIN_M / cs * GK.STRAIGHT_COST))
-        return labels, self.cfg.max_candidates + len(self.blacklist), must, margin
-
-    def _nearest(self, idx: np.ndarray, cells: np.ndarray, offsets: np.ndarray, targets: np.ndarray, dist: np.ndarray,
-                 origin: tuple[int, int]) -> np.ndarray:
-        """``max_candidates`` of the frontiers ``idx`` (ascending), the nearest by path length to their
-        targets (ties: the first), plus the one `_hysteresis` would match to the pursued target, so the
-        cap never makes the agent drop its frontier. Crop cells in, crop-indexed segments out."""
-        d = dist[targets[idx, 0], targets[idx, 1]]
-        keep = idx[np.argsort(d, kind="stable")[: self.cfg.max_candidates]]
-        prev = self.current
-        if prev is not None:
-            rel = (cells + origin - prev.target_cell).astype(np.float64)
-            seg_d = np.minimum.reduceat(np.einsum("ij,ij->i", rel, rel), offsets[:-1])[idx]
-            j = int(np.argmin(seg_d))
-            if math.sqrt(seg_d[j]) * self.map_cfg.cell_size <= MATCH_RADIUS_M and idx[j] not in keep:
-                keep = np.append(keep, idx[j])
-        return np.sort(keep)
-
-    def _split(self, seg: np.ndarray, origin: tuple[int, int], max_r: float) -> list[np.ndarray]:
-        """`split_segment` of a segment in crop cells, split in global cells (so the pieces do not
-        depend on where the crop starts) and remembered: a segment far from the agent stays as it is
-        for many frames."""
-        cells = seg + origin
-        key = cells.tobytes() + np.float64(max_r).tobytes()
-        pieces = self._splits.get(key)
-        if pieces is None:
-            pieces = split_segment(cells, max_r)
-            self._splits[key] = pieces
-            if len(self._splits) > SPLIT_CACHE_SIZE:
-                del self._splits[next(iter(self._splits))]  # the oldest
-        return [p - origin for p in pieces]
 
     def semantic_values(self, maps: TopDownMaps, targets: np.ndarray) -> np.ndarray:
         """S(f) of the frontiers whose target cells are ``targets`` ((F, 2) int global (row, col)): the
@@ -397,13 +281,6 @@ class Explorer:
         for f, u, s, g, c in zip(cands, U, S, G, C):
             f.utility = float(u)
             f.terms = {"S": float(s), "G": float(g), "C": float(c)}
-
-    def _mark_base(self) -> int:
-        """The first flood id of this call; the mark scratch is cleared when the ids run out."""
-        if self._mark_next >= np.iinfo(np.int32).max - self._mark.size:
-            self._mark.fill(0)
-            self._mark_next = 1
-        return self._mark_next
 
     def _next_stamp(self, count: int = 1) -> int:
         """The first of ``count`` fresh ids for the stamp scratch array (cleared on wrap-around)."""

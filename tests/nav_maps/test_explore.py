@@ -214,7 +214,7 @@ def test_information_gain_rays_count_unknown_cells_and_stop_at_obstacles():
 
 
 def test_long_frontier_segments_are_split_into_pieces():
-    from aecnav_cli.nav.explore import split_segment
+    from aecnav_cli.nav._explore_pieces import split_segment
 
     line = np.column_stack([np.full(100, 50), np.arange(100)])  # 5 m of frontier
     pieces = split_segment(line, 20.0)  # pieces within 1 m of their mean

@@ -302,13 +302,13 @@ def test_an_end_heading_cut_by_the_crop_edge_is_read_again_once_the_crop_grows()
 
 
 def test_a_segment_is_split_the_same_wherever_the_crop_starts():
-    from aecnav_cli.nav.explore import split_segment
+    from aecnav_cli.nav._explore_pieces import FrontierPieces, split_segment
 
     rng = np.random.default_rng(0)
     seg = np.unique(np.stack([rng.integers(300, 340, 200), rng.integers(500, 520, 200)], 1), axis=0)
-    ex = Explorer(ExploreConfig(), MapConfig(size_cells=1000))
+    pieces = FrontierPieces(ExploreConfig(), MapConfig(size_cells=1000))
     want = [p.tolist() for p in split_segment(seg.astype(np.int64), 20.0)]
     for origin in ((0, 0), (250, 480), (299, 7)):
-        got = ex._split(seg - origin, origin, 20.0)
+        got = pieces.split(seg - origin, origin, 20.0)
         assert [(p + origin).tolist() for p in got] == want
-    assert len(want) > 1 and len(ex._splits) == 1  # one entry: the same segment in global cells
+    assert len(want) > 1 and len(pieces._splits) == 1  # one entry: the same segment in global cells

@@ -1,0 +1,170 @@
+"""The explorer's frontier pieces, and how far its path search must go under ``max_candidates``.
+
+Frontier segments are the explored free cells 4-adjacent to an unknown pocket of at least
+``min_pocket_area``, grouped 8-connected, of at least ``min_frontier_cells``; long ones are split
+into pieces within ``segment_radius`` of their mean (as ApexNav/FUEL split them). The pieces are
+kept until an explored or obstacle cell changes (`TopDownMaps.geometry_version`), and a long
+segment's split while its cells stay the same. Under ``max_candidates`` only the pieces nearest by
+path are scored: `FrontierPieces.bound` says where the path search may stop, and `nearest` picks
+them from its result. Crop cells unless said otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from aecnav_cli.nav import _frontier_detect as FD
+from aecnav_cli.nav import _grid_kernels as GK
+from aecnav_cli.nav._explore_cache import SPLIT_CACHE_SIZE
+from aecnav_cli.nav.params import ExploreConfig, MapConfig
+
+MATCH_RADIUS_M = 1.0
+"""The previous frontier is the one with a cell within this distance of the previous target cell."""
+NEAR_TARGET_M = 0.25
+"""A segment with no reachable cell is driven to the reachable cell nearest its centre within this
+(a frontier hugging a wall; small enough that a frontier behind a thin wall does not qualify)."""
+BOUND_MARGIN_M = 2.0
+"""Under ``max_candidates`` the path search goes this far past the last piece it needs, so that
+those pieces' other cells (within 2 x segment_radius of each other) are reached too."""
+
+
+def split_segment(cells: np.ndarray, max_radius_cells: float) -> list[np.ndarray]:
+    """Split a frontier segment in halves across its principal axis until every piece's cells lie
+    within ``max_radius_cells`` of the piece's mean (as ApexNav/FUEL split large frontiers), so a
+    long frontier offers several targets. cells: (K, 2) int -> list of (K_i, 2)."""
+    out, todo = [], [cells]
+    while todo:
+        c = todo.pop()
+        mean = c.mean(axis=0)
+        d = c - mean
+        if len(c) < 4 or np.max(np.einsum("ij,ij->i", d, d)) <= max_radius_cells**2:
+            out.append(c)
+            continue
+        axis = np.linalg.eigh(d.T @ d)[1][:, -1]
+        side = d @ axis > 0
+        todo += [c[side], c[~side]]
+    return out
+
+
+def _pursued_piece(cells: np.ndarray, offsets: np.ndarray, origin: tuple[int, int], pursued_cell: np.ndarray | None,
+                   cell_size: float, among: np.ndarray | None = None) -> int:
+    """The piece (of ``among``, default all) with a cell nearest global ``pursued_cell`` when that
+    cell lies within MATCH_RADIUS_M (the first on ties, as `Explorer._hysteresis` matches), else -1."""
+    if pursued_cell is None:
+        return -1
+    rel = (cells + origin - pursued_cell).astype(np.float64)
+    seg_d = np.minimum.reduceat(np.einsum("ij,ij->i", rel, rel), offsets[:-1])
+    idx = np.arange(len(seg_d)) if among is None else among
+    j = int(np.argmin(seg_d[idx]))
+    return int(idx[j]) if math.sqrt(seg_d[idx[j]]) * cell_size <= MATCH_RADIUS_M else -1
+
+
+def nearest(idx: np.ndarray, cells: np.ndarray, offsets: np.ndarray, targets: np.ndarray, dist: np.ndarray,
+            origin: tuple[int, int], count: int, pursued_cell: np.ndarray | None, cell_size: float) -> np.ndarray:
+    """``count`` of the pieces ``idx`` (ascending), the nearest by path length to their targets
+    (ties: the first), plus the one the hysteresis would match to the pursued target (global
+    ``pursued_cell``), so the cap never makes the agent drop its frontier.
+
+    targets: (S, 2) crop cells; dist: the path field's (h, w) int32 distances. Returns indices."""
+    d = dist[targets[idx, 0], targets[idx, 1]]
+    keep = idx[np.argsort(d, kind="stable")[:count]]
+    j = _pursued_piece(cells, offsets, origin, pursued_cell, cell_size, among=idx)
+    if j >= 0 and j not in keep:
+        keep = np.append(keep, j)
+    return np.sort(keep)
+
+
+class FrontierPieces:
+    """Detects and splits the frontier segments of the explorer, with the scratch arrays it floods."""
+
+    def __init__(self, cfg: ExploreConfig, map_cfg: MapConfig):
+        n = map_cfg.size_cells
+        self.cfg, self.map_cfg = cfg, map_cfg
+        self._mark = np.zeros((n, n), np.int32)  # pocket flood ids (FD.frontier_segments)
+        self._index = np.full((n, n), -1, np.int32)  # frontier cell -> index scratch, kept all -1
+        self._mark_next = 1
+        self._splits: dict[bytes, list[np.ndarray]] = {}  # global cells of a segment -> its pieces (global)
+        self._memo = None  # ((geometry version, crop), pieces) of the last call
+
+    def reset(self) -> None:
+        """Forget the kept pieces (a new episode); the splits stay, keyed by their global cells."""
+        self._memo = None
+
+    def pieces(self, maps, expl: np.ndarray, crop: tuple[int, int, int, int]):
+        """The frontier pieces on the crop: ``(cells, offsets)`` ((K, 2) and (S + 1,) int64, every
+        segment split to within ``segment_radius``), or None when there is no frontier. Kept until an
+        explored or obstacle cell changes, for the calls that plan again from a map that did not change."""
+        version = getattr(maps, "geometry_version", None)
+        key = None if version is None else (version, crop)
+        if key is not None and self._memo is not None and self._memo[0] == key:
+            return self._memo[1]
+        cfg, cs = self.cfg, self.map_cfg.cell_size
+        r0, r1, c0, c1 = crop
+        obst = maps.obstacles[r0:r1, c0:c1]
+        # Frontier cells: explored, not an obstacle, 4-adjacent to an unknown cell (of a big pocket),
+        # in one compiled pass; pockets are flooded only as far as deciding "big" takes.
+        cand_r, cand_c = FD.frontier_candidates(expl, obst)
+        seg_cells, seg_off, self._mark_next = FD.frontier_segments(
+            expl, cand_r, cand_c, cfg.min_pocket_area / cs**2, cfg.min_frontier_cells,
+            self._mark[r0:r1, c0:c1], self._mark_base(), self._index[r0:r1, c0:c1])
+        if len(seg_off) < 2:
+            self._memo = (key, None)
+            return None
+        max_r = cfg.segment_radius / cs
+        whole = FD.segments_within(seg_cells, seg_off, max_r)
+        if whole.all():
+            cells, offsets = seg_cells, seg_off
+        else:
+            pieces = []
+            for k in range(len(seg_off) - 1):
+                seg = seg_cells[seg_off[k]:seg_off[k + 1]]
+                pieces += [seg] if whole[k] else self.split(seg, (r0, c0), max_r)
+            cells = np.concatenate(pieces).astype(np.int64)
+            offsets = np.cumsum([0] + [len(p) for p in pieces]).astype(np.int64)
+        for arr in (cells, offsets):
+            arr.flags.writeable = False
+        self._memo = (key, (cells, offsets))
+        return cells, offsets
+
+    def bound(self, maps, expl: np.ndarray, crop: tuple[int, int, int, int], pursued_cell: np.ndarray | None,
+              blacklisted: int):
+        """The stop of the path search under ``max_candidates`` (`paths_from`'s bound), or None.
+
+        Each piece's cells, and for a piece with no navigable cell the square its target may fall back
+        to, carry the piece's index; the search stops BOUND_MARGIN_M past the first cell of the
+        max_candidates-th piece it reaches (plus one per blacklisted target, which may be among them),
+        and not before the piece of the pursued target (global ``pursued_cell``) is reached."""
+        pieces = self.pieces(maps, expl, crop)
+        if pieces is None:
+            return None
+        cells, offsets = pieces
+        r0, r1, c0, c1 = crop
+        cs = self.map_cfg.cell_size
+        labels = np.full((r1 - r0, c1 - c0), -1, np.int32)
+        FD.label_pieces(cells, offsets, maps.navigable[r0:r1, c0:c1], int(round(NEAR_TARGET_M / cs)), labels)
+        must = _pursued_piece(cells, offsets, (r0, c0), pursued_cell, cs)
+        margin = int(round(BOUND_MARGIN_M / cs * GK.STRAIGHT_COST))
+        return labels, self.cfg.max_candidates + blacklisted, must, margin
+
+    def split(self, seg: np.ndarray, origin: tuple[int, int], max_r: float) -> list[np.ndarray]:
+        """`split_segment` of a segment in crop cells, split in global cells (so the pieces do not
+        depend on where the crop starts) and remembered: a segment far from the agent stays as it is
+        for many frames."""
+        cells = seg + origin
+        key = cells.tobytes() + np.float64(max_r).tobytes()
+        pieces = self._splits.get(key)
+        if pieces is None:
+            pieces = split_segment(cells, max_r)
+            self._splits[key] = pieces
+            if len(self._splits) > SPLIT_CACHE_SIZE:
+                del self._splits[next(iter(self._splits))]  # the oldest
+        return [p - origin for p in pieces]
+
+    def _mark_base(self) -> int:
+        """The first flood id of this call; the mark scratch is cleared when the ids run out."""
+        if self._mark_next >= np.iinfo(np.int32).max - self._mark.size:
+            self._mark.fill(0)
+            self._mark_next = 1
+        return self._mark_next
