@@ -54,10 +54,10 @@ def test_go2_finds_the_target_and_a_wrong_token_is_one_line(bridge, tmp_path):
     assert len(lines) == 1 and "refused" in lines[0] and "wrong token" in lines[0], bad_err
     assert not (tmp_path / "bad" / "episodes.jsonl").exists()
 
-    # The robot moves in wall time, so where each waypoint ends varies from run to run and so does the
-    # path (35 to 98 steps over 45 runs here); once in that many the method stops beside the can but
-    # short of a view point (CI: 0.92 m). Such a miss must be reported as one, and then one rerun (the bridge puts
-    # the robot back at the start) must find the can.
+    # The robot moves in wall time, so where each waypoint ends varies from run to run, and so does the
+    # path (32 to 98 steps in 45 runs here, none of which missed). Once, in CI, the method stopped
+    # beside the can but 0.92 m short of a view point. Such a miss must be reported as one; then one
+    # rerun (the bridge puts the robot back at its start) must find the can.
     if good.returncode != 0:
         assert _missed_honestly(good, stdout, out), stdout[-3000:] + stderr[-3000:]
         out = tmp_path / "rerun"
