@@ -130,15 +130,17 @@ class FrontierPieces:
 
     def bound(self, maps, expl: np.ndarray, crop: tuple[int, int, int, int], pursued_cell: np.ndarray | None,
               blacklisted: int):
-        """The stop of the path search under ``max_candidates`` (`paths_from`'s bound), or None.
+        """The stop of the path search under ``max_candidates`` (`paths_from`'s bound), or None when the
+        whole search is needed (no more pieces than it would count).
 
         Each piece's cells, and for a piece with no navigable cell the square its target may fall back
         to, carry the piece's index; the search stops BOUND_MARGIN_M past the first cell of the
         max_candidates-th piece it reaches (plus one per blacklisted target, which may be among them),
         and not before the piece of the pursued target (global ``pursued_cell``) is reached."""
         pieces = self.pieces(maps, expl, crop)
-        if pieces is None:
-            return None
+        count = self.cfg.max_candidates + blacklisted
+        if pieces is None or len(pieces[1]) - 1 <= count:
+            return None  # too few pieces for the cap to bind: the whole search, which is what it would run
         cells, offsets = pieces
         r0, r1, c0, c1 = crop
         cs = self.map_cfg.cell_size
@@ -146,7 +148,7 @@ class FrontierPieces:
         FD.label_pieces(cells, offsets, maps.navigable[r0:r1, c0:c1], int(round(NEAR_TARGET_M / cs)), labels)
         must = _pursued_piece(cells, offsets, (r0, c0), pursued_cell, cs)
         margin = int(round(BOUND_MARGIN_M / cs * GK.STRAIGHT_COST))
-        return labels, self.cfg.max_candidates + blacklisted, must, margin
+        return labels, count, must, margin
 
     def split(self, seg: np.ndarray, origin: tuple[int, int], max_r: float) -> list[np.ndarray]:
         """`split_segment` of a segment in crop cells, split in global cells (so the pieces do not

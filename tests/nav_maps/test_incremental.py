@@ -238,7 +238,7 @@ def test_the_value_spread_from_tiles_equals_the_whole_map_spread_frame_after_fra
     assert ex._spread.spread(maps) == 0.0
 
 
-@pytest.mark.parametrize("cap, kernel", [(0, "shortest_paths"), (24, "shortest_paths_bounded")])
+@pytest.mark.parametrize("cap, kernel", [(0, "shortest_paths"), (24, "shortest_paths"), (1, "shortest_paths_bounded")])
 def test_a_frame_that_changed_no_cell_reuses_the_paths_and_frontiers_and_a_change_does_not(monkeypatch, cap, kernel):
     from aecnav_cli.nav import _grid_kernels as K
 
