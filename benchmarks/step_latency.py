@@ -60,13 +60,6 @@ def _percentiles(ms: np.ndarray) -> dict:
             "p99_ms": round(float(np.percentile(ms, 99)), 3)}
 
 
-def _explore_config(max_candidates: int | None):
-    """The explorer's settings: the defaults, with ``max_candidates`` when given."""
-    from aecnav_cli.nav.params import ExploreConfig
-
-    return ExploreConfig() if max_candidates is None else ExploreConfig(max_candidates=max_candidates)
-
-
 def run(frames: dict, size_cells: int = 1000, warmup: int = 3, clock: str = "wall", max_candidates: int | None = None) -> dict:
     """Replay ``frames`` (the dict of load_frames) and return the JSON summary.
 
@@ -78,10 +71,11 @@ def run(frames: dict, size_cells: int = 1000, warmup: int = 3, clock: str = "wal
     from aecnav_cli.nav.control import Controller
     from aecnav_cli.nav.explore import Explorer
     from aecnav_cli.nav.maps import TopDownMaps
-    from aecnav_cli.nav.params import ControlConfig, EvidenceConfig, MapConfig
+    from aecnav_cli.nav.params import ControlConfig, EvidenceConfig, ExploreConfig, MapConfig
 
     map_cfg = MapConfig(size_cells=size_cells, camera_height=float(frames.get("camera_height", MapConfig().camera_height)))
-    maps, explorer = TopDownMaps(map_cfg), Explorer(_explore_config(max_candidates), map_cfg)
+    explore_cfg = ExploreConfig() if max_candidates is None else ExploreConfig(max_candidates=max_candidates)
+    maps, explorer = TopDownMaps(map_cfg), Explorer(explore_cfg, map_cfg)
     controller = Controller(ControlConfig(initial_spin=False), map_cfg)
     note = None
     try:

@@ -11,8 +11,6 @@ them from its result. Crop cells unless said otherwise.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from aecnav_cli.nav import _frontier_detect as FD
@@ -48,17 +46,23 @@ def split_segment(cells: np.ndarray, max_radius_cells: float) -> list[np.ndarray
     return out
 
 
+def piece_distances_m(cells: np.ndarray, starts: np.ndarray, cell: np.ndarray, cell_size: float) -> np.ndarray:
+    """(S,) metres from ``cell`` to the nearest cell of each piece; cells: (K, 2) int in the frame of
+    ``cell``, starts: (S,) index of each piece's first cell. `Explorer._hysteresis` matches the
+    pursued frontier by it, and the cap keeps that same frontier."""
+    return np.minimum.reduceat(np.hypot(*(cells - cell).T), starts) * cell_size
+
+
 def _pursued_piece(cells: np.ndarray, offsets: np.ndarray, origin: tuple[int, int], pursued_cell: np.ndarray | None,
                    cell_size: float, among: np.ndarray | None = None) -> int:
     """The piece (of ``among``, default all) with a cell nearest global ``pursued_cell`` when that
     cell lies within MATCH_RADIUS_M (the first on ties, as `Explorer._hysteresis` matches), else -1."""
     if pursued_cell is None:
         return -1
-    rel = (cells + origin - pursued_cell).astype(np.float64)
-    seg_d = np.minimum.reduceat(np.einsum("ij,ij->i", rel, rel), offsets[:-1])
+    seg_d = piece_distances_m(cells + origin, offsets[:-1], pursued_cell, cell_size)
     idx = np.arange(len(seg_d)) if among is None else among
     j = int(np.argmin(seg_d[idx]))
-    return int(idx[j]) if math.sqrt(seg_d[idx[j]]) * cell_size <= MATCH_RADIUS_M else -1
+    return int(idx[j]) if seg_d[idx[j]] <= MATCH_RADIUS_M else -1
 
 
 def nearest(idx: np.ndarray, cells: np.ndarray, offsets: np.ndarray, targets: np.ndarray, dist: np.ndarray,

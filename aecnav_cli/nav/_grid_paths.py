@@ -7,6 +7,7 @@ result to the second caller and to the next step (a turn in place that revealed 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,7 +69,7 @@ def known_crop(maps) -> tuple[int, int, int, int]:
     return max(b[0] - 1, 0), min(b[1] + 1, n), max(b[2] - 1, 0), min(b[3] + 1, n)
 
 
-def paths_from(maps, agent_xy: np.ndarray, blocked: np.ndarray | None = None, bound: tuple | None = None,
+def paths_from(maps, agent_xy: np.ndarray, blocked: np.ndarray | None = None, bound: Callable[[], tuple | None] | None = None,
                need: np.ndarray | None = None) -> PathField | None:
     """Shortest paths on ``maps.navigable & ~blocked`` over the known crop from the agent's cell.
 
@@ -76,8 +77,9 @@ def paths_from(maps, agent_xy: np.ndarray, blocked: np.ndarray | None = None, bo
     navigable cell lies within START_SEARCH_M of the agent. Cached on ``maps`` per start cell, crop and
     overlay until a map version changes an explored or obstacle cell (`TopDownMaps.touch`).
 
-    bound: ``(labels, count, must, margin)`` of `K.shortest_paths_bounded` (labels on the crop) stops the
-    search early (the explorer's ``max_candidates``); the field is then incomplete. A cached field
+    bound: a function giving ``(labels, count, must, margin)`` of `K.shortest_paths_bounded` (labels on
+    the crop), or None for the whole search; called only when a search runs, it stops the search early
+    (the explorer's ``max_candidates``) and the field is then incomplete. A cached field
     serves every later bounded call on the same map, start and overlay (the explorer's next call, whose
     pursued frontier came from it). need: a global cell the caller will plan to; a cached incomplete
     field serves it only when it reached that cell, else the whole search runs. A complete field
@@ -104,12 +106,13 @@ def paths_from(maps, agent_xy: np.ndarray, blocked: np.ndarray | None = None, bo
         field = cached[1]
         if field.complete or bound is not None or (need is not None and _reached(field, need)):
             return field
-    if bound is None:
+    stop = None if bound is None else bound()
+    if stop is None:
         dist, parent = K.shortest_paths(nav, int(start[0]), int(start[1]))
     else:
-        labels, count, must, margin = bound
+        labels, count, must, margin = stop
         dist, parent = K.shortest_paths_bounded(nav, int(start[0]), int(start[1]), labels, int(count), int(must), int(margin))
-    field = PathField(np.array([r0, c0]), nav, dist, parent, start, complete=bound is None)
+    field = PathField(np.array([r0, c0]), nav, dist, parent, start, complete=stop is None)
     maps._paths_cache = (key, field)
     return field
 

@@ -29,12 +29,13 @@ All work is done on the bounding box of known cells."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
 from aecnav_cli.nav import _frontier_kernels as FK
 from aecnav_cli.nav._explore_cache import EndLooks, SpreadTiles
-from aecnav_cli.nav._explore_pieces import MATCH_RADIUS_M, NEAR_TARGET_M, FrontierPieces, nearest
+from aecnav_cli.nav._explore_pieces import MATCH_RADIUS_M, NEAR_TARGET_M, FrontierPieces, nearest, piece_distances_m
 from aecnav_cli.nav._gain_table import GainTable
 from aecnav_cli.nav._grid_paths import known_crop, paths_from
 from aecnav_cli.nav.maps import TopDownMaps, disk_kernel
@@ -172,16 +173,15 @@ class Explorer:
         r0, r1, c0, c1 = known_crop(maps)
         expl = maps.explored[r0:r1, c0:c1]
         bound = None
-        if cfg.max_candidates and maps.frames and r0 < r1 and c0 < c1:
-            pursued = None if self.current is None else self.current.target_cell
-            bound = self._pieces.bound(maps, expl, (r0, r1, c0, c1), pursued, len(self.blacklist))
+        if cfg.max_candidates and maps.frames and r0 < r1 and c0 < c1:  # built only when a search runs
+            bound = partial(self._pieces.bound, maps, expl, (r0, r1, c0, c1), self._pursued(), len(self.blacklist))
         field = paths_from(maps, agent_xy, blocked, bound=bound)
         if field is None:
             self.current = None
             return None
         blacklist_key = np.asarray(self.blacklist, np.int64).tobytes()
         if cfg.max_candidates and self.current is not None:
-            blacklist_key += b"pursued" + self.current.target_cell.tobytes()  # the capped set keeps the pursued frontier
+            blacklist_key += b"pursued" + self._pursued().tobytes()  # the capped set keeps the pursued frontier
         memo = self._geometry
         if memo is not None and memo[0] is field and memo[1] == blacklist_key:
             # the same path field (no explored or obstacle cell changed, same start): the same frontiers,
@@ -240,8 +240,7 @@ class Explorer:
         if idx.size == 0:
             return None
         if 0 < cfg.max_candidates < idx.size:
-            pursued = None if self.current is None else self.current.target_cell
-            idx = nearest(idx, cells, offsets, targets, dist, (r0, c0), cfg.max_candidates, pursued, cs)
+            idx = nearest(idx, cells, offsets, targets, dist, (r0, c0), cfg.max_candidates, self._pursued(), cs)
         end_k = int(round(END_LOOK_RADIUS_M / cs))
         tg_g = targets[idx] + (r0, c0)
         known, look = self._end_looks.lookup(maps, tg_g, end_k)
@@ -255,6 +254,10 @@ class Explorer:
         for arr in out:
             arr.flags.writeable = False  # kept for the next call: the frontiers get views of them
         return out
+
+    def _pursued(self) -> np.ndarray | None:
+        """The target cell (global) of the frontier being pursued, if any."""
+        return None if self.current is None else self.current.target_cell
 
     def semantic_values(self, maps: TopDownMaps, targets: np.ndarray) -> np.ndarray:
         """S(f) of the frontiers whose target cells are ``targets`` ((F, 2) int global (row, col)): the
@@ -324,8 +327,8 @@ class Explorer:
         cs = self.map_cfg.cell_size
         # the frontier with a cell nearest the previous target (the first on ties), all in one pass
         sizes = np.array([len(f.cells) for f in cands])
-        d = np.hypot(*(np.concatenate([f.cells for f in cands]) - prev.target_cell).T)
-        d = np.minimum.reduceat(d, np.concatenate([[0], np.cumsum(sizes)[:-1]])) * cs
+        d = piece_distances_m(np.concatenate([f.cells for f in cands]), np.concatenate([[0], np.cumsum(sizes)[:-1]]),
+                              prev.target_cell, cs)
         i = int(np.argmin(d))
         d_best, match = float(d[i]), cands[i]
         if d_best > MATCH_RADIUS_M:

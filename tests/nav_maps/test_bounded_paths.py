@@ -80,7 +80,7 @@ def test_the_capped_explorer_searches_part_of_the_map_and_the_controller_all_of_
     ctl.toward(maps.cell_to_world(far), maps, agent, 0.0)
     whole = maps._paths_cache[1]
     assert whole.complete and whole.dist[tuple(far - whole.origin)] > 0 and not ctl.blocked  # the far end: the whole search
-    assert paths_from(maps, agent, bound=(None, 2, -1, 0)) is whole  # and the whole search serves the explorer too
+    assert paths_from(maps, agent, bound=lambda: (None, 2, -1, 0)) is whole  # and the whole search serves the explorer too
 
 
 def test_the_kept_frontier_pieces_never_mix_two_maps():

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pydantic
@@ -113,15 +112,9 @@ def test_small_pockets_make_frontiers_when_the_pocket_filter_is_off():
 
 def _pocket_maps():
     """benchmarks/_scaling.py's fully explored 30 x 30 m map with 169 unknown pockets, one frontier each."""
-    import importlib.util
-    import sys
+    from .test_scaling_bench import _load
 
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "_scaling.py"
-    spec = importlib.util.spec_from_file_location("_scaling_for_rules", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod.pocket_maps()
+    return _load("_scaling").pocket_maps()
 
 
 def test_a_candidate_cap_scores_the_nearest_frontiers_and_keeps_the_pursued_one():
