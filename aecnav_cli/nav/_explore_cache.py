@@ -12,8 +12,6 @@ from aecnav_cli.nav import _frontier_kernels as FK
 
 END_LOOK_CACHE_SIZE = 8192
 """Target cells whose end heading `EndLooks` remembers."""
-SPLIT_CACHE_SIZE = 4096
-"""Frontier segments whose split the explorer remembers."""
 SPREAD_TILE = 32
 """Tile side, cells, of the per-tile value-map extremes that give the floored normalisation's range."""
 

@@ -3,8 +3,8 @@
 Frontier segments are the explored free cells 4-adjacent to an unknown pocket of at least
 ``min_pocket_area``, grouped 8-connected, of at least ``min_frontier_cells``; long ones are split
 into pieces within ``segment_radius`` of their mean (as ApexNav/FUEL split them). The pieces are
-kept until an explored or obstacle cell changes (`TopDownMaps.geometry_version`), and a long
-segment's split while its cells stay the same. Under ``max_candidates`` only the pieces nearest by
+kept until an explored or obstacle cell changes (`TopDownMaps.geometry_version`); the frontier cells
+are then tested again only where the maps' change log says cells changed. Under ``max_candidates`` only the pieces nearest by
 path are scored: `FrontierPieces.bound` says where the path search may stop, and `nearest` picks
 them from its result. Crop cells unless said otherwise.
 """
@@ -15,7 +15,7 @@ import numpy as np
 
 from aecnav_cli.nav import _frontier_detect as FD
 from aecnav_cli.nav import _grid_kernels as GK
-from aecnav_cli.nav._explore_cache import SPLIT_CACHE_SIZE
+from aecnav_cli.nav._explore_cache import changes_since
 from aecnav_cli.nav.params import ExploreConfig, MapConfig
 
 MATCH_RADIUS_M = 1.0
@@ -80,6 +80,11 @@ def nearest(idx: np.ndarray, cells: np.ndarray, offsets: np.ndarray, targets: np
     return np.sort(keep)
 
 
+def _within(inner: tuple[int, int, int, int], outer: tuple[int, int, int, int]) -> bool:
+    """Whether crop ``inner`` lies within crop ``outer`` ((r0, r1, c0, c1) each)."""
+    return outer[0] <= inner[0] and inner[1] <= outer[1] and outer[2] <= inner[2] and inner[3] <= outer[3]
+
+
 class FrontierPieces:
     """Detects and splits the frontier segments of the explorer, with the scratch arrays it floods."""
 
@@ -89,12 +94,15 @@ class FrontierPieces:
         self._mark = np.zeros((n, n), np.int32)  # pocket flood ids (FD.frontier_segments)
         self._index = np.full((n, n), -1, np.int32)  # frontier cell -> index scratch, kept all -1
         self._mark_next = 1
-        self._splits: dict[bytes, list[np.ndarray]] = {}  # global cells of a segment -> its pieces (global)
         self._memo = None  # ((geometry version, crop), pieces) of the last call
+        self._front = None  # (maps, version, crop, (rows, cols) global, ring_ok): the frontier cells of the last detection
+        self.detections = 0
+        """Detections from scratch (the others were refreshed from the change log); tests count them."""
 
     def reset(self) -> None:
-        """Forget the kept pieces (a new episode); the splits stay, keyed by their global cells."""
+        """Forget the kept pieces and frontier cells (a new episode)."""
         self._memo = None
+        self._front = None
 
     def pieces(self, maps, expl: np.ndarray, crop: tuple[int, int, int, int]):
         """The frontier pieces on the crop: ``(cells, offsets)`` ((K, 2) and (S + 1,) int64, every
@@ -108,11 +116,11 @@ class FrontierPieces:
         r0, r1, c0, c1 = crop
         obst = maps.obstacles[r0:r1, c0:c1]
         # Frontier cells: explored, not an obstacle, 4-adjacent to an unknown cell (of a big pocket),
-        # in one compiled pass; pockets are flooded only as far as deciding "big" takes.
-        cand_r, cand_c = FD.frontier_candidates(expl, obst)
-        seg_cells, seg_off, self._mark_next = FD.frontier_segments(
-            expl, cand_r, cand_c, cfg.min_pocket_area / cs**2, cfg.min_frontier_cells,
-            self._mark[r0:r1, c0:c1], self._mark_base(), self._index[r0:r1, c0:c1])
+        # tested again only where cells changed since the last call (else in one compiled pass);
+        # pockets are flooded only as far as deciding "big" takes.
+        min_pocket = cfg.min_pocket_area / cs**2
+        fr, fc = self._frontier_cells(maps, expl, obst, crop, min_pocket)
+        seg_cells, seg_off = FD.group_segments(fr, fc, c1 - c0, cfg.min_frontier_cells, self._index[r0:r1, c0:c1])
         if len(seg_off) < 2:
             self._memo = (key, None)
             return None
@@ -121,16 +129,38 @@ class FrontierPieces:
         if whole.all():
             cells, offsets = seg_cells, seg_off
         else:
-            pieces = []
-            for k in range(len(seg_off) - 1):
-                seg = seg_cells[seg_off[k]:seg_off[k + 1]]
-                pieces += [seg] if whole[k] else self.split(seg, (r0, c0), max_r)
-            cells = np.concatenate(pieces).astype(np.int64)
-            offsets = np.cumsum([0] + [len(p) for p in pieces]).astype(np.int64)
+            cells, offsets = FD.split_pieces(seg_cells, seg_off, whole, r0, c0, float(max_r))
         for arr in (cells, offsets):
             arr.flags.writeable = False
         self._memo = (key, (cells, offsets))
         return cells, offsets
+
+    def _frontier_cells(self, maps, expl: np.ndarray, obst: np.ndarray, crop: tuple[int, int, int, int], min_pocket: float):
+        """The frontier cells of the crop, (F,) rows and cols in crop cells, raster order: from those of
+        the last call and the boxes the maps' change log gave since (`FD.refresh_frontier_cells`)
+        when it can, else detected whole. Kept (global) for the next call."""
+        r0, r1, c0, c1 = crop
+        mark = self._mark[r0:r1, c0:c1]
+        last = self._front
+        boxes = None
+        if last is not None and last[0] is maps and (last[2] == crop or (last[4] and _within(last[2], crop))):
+            boxes = changes_since(getattr(maps, "change_log", None), last[1])
+        if boxes is None:
+            cand_r, cand_c = FD.frontier_candidates(expl, obst)
+            fr, fc, self._mark_next = FD.frontier_cells(expl, cand_r, cand_c, min_pocket, mark, self._mark_base())
+            self.detections += 1
+        else:
+            grown = np.array([(max(b[0] - 1, r0), min(b[1] + 1, r1), max(b[2] - 1, c0), min(b[3] + 1, c1)) for b in boxes],
+                             np.int64).reshape(-1, 4) - (r0, r0, c0, c0)
+            grown = grown[(grown[:, 0] < grown[:, 1]) & (grown[:, 2] < grown[:, 3])]
+            fr, fc, self._mark_next = FD.refresh_frontier_cells(
+                expl, obst, last[3][0] - r0, last[3][1] - c0, grown, min_pocket, mark, self._mark_base(), self._index[r0:r1, c0:c1])
+        # the crop may grow from this one only if its edge ring is all unknown and a big pocket (the refresh's premise)
+        h, w = r1 - r0, c1 - c0
+        ring_ok = (h >= 3 and w >= 3 and 2 * (h + w) - 4 >= min_pocket and not expl[0].any() and not expl[-1].any()
+                   and not expl[:, 0].any() and not expl[:, -1].any())
+        self._front = (maps, maps.version, crop, (fr + r0, fc + c0), ring_ok)
+        return fr, fc
 
     def bound(self, maps, expl: np.ndarray, crop: tuple[int, int, int, int], pursued_cell: np.ndarray | None,
               blacklisted: int):
@@ -153,20 +183,6 @@ class FrontierPieces:
         must = _pursued_piece(cells, offsets, (r0, c0), pursued_cell, cs)
         margin = int(round(BOUND_MARGIN_M / cs * GK.STRAIGHT_COST))
         return labels, count, must, margin
-
-    def split(self, seg: np.ndarray, origin: tuple[int, int], max_r: float) -> list[np.ndarray]:
-        """`split_segment` of a segment in crop cells, split in global cells (so the pieces do not
-        depend on where the crop starts) and remembered: a segment far from the agent stays as it is
-        for many frames."""
-        cells = seg + origin
-        key = cells.tobytes() + np.float64(max_r).tobytes()
-        pieces = self._splits.get(key)
-        if pieces is None:
-            pieces = split_segment(cells, max_r)
-            self._splits[key] = pieces
-            if len(self._splits) > SPLIT_CACHE_SIZE:
-                del self._splits[next(iter(self._splits))]  # the oldest
-        return [p - origin for p in pieces]
 
     def _mark_base(self) -> int:
         """The first flood id of this call; the mark scratch is cleared when the ids run out."""

@@ -14,17 +14,16 @@ import numpy as np
 
 
 @nb.njit(cache=True, nogil=True)
-def _pocket_is_big(explored, r, c, min_area, mark, status, next_id, queue):
-    """Whether the 4-connected unknown pocket of crop cell (r, c) holds >= min_area cells.
+def _flood(explored, r, c, min_area, mark, status, next_id, queue):
+    """Flood the 4-connected unknown pocket of crop cell (r, c), not yet flooded in this call, until it
+    is known to hold >= min_area cells (big) or ends (small); returns the cells flooded (a small
+    pocket's every cell, in queue[:n]).
 
-    A flood from (r, c) stops as soon as it has min_area cells (big); a pocket flooded to the end
-    is small. mark: (h, w) int32 flood ids of visited cells (ids >= next_id[1] belong to this
-    call); status: per flood id of this call, 1 big, 2 small. Bounded by min_area cells per flood.
+    A flood stops as soon as it has min_area cells or joins a pocket already known to be big. mark:
+    (h, w) int32 flood ids of visited cells (ids >= next_id[1] belong to this call); status: per
+    flood id of this call, 1 big, 2 small. Bounded by min_area cells per flood.
     """
     base = next_id[1]
-    m = mark[r, c]
-    if m >= base:
-        return status[m - base] == 1
     h, w = explored.shape
     fid = next_id[0]
     next_id[0] += 1
@@ -53,7 +52,46 @@ def _pocket_is_big(explored, r, c, min_area, mark, status, next_id, queue):
                 big = True
                 break
     status[fid - base] = 1 if big else 2
-    return big
+    return tail
+
+
+@nb.njit(cache=True, nogil=True)
+def _room(status, next_id):
+    """``status`` with room for one more flood id of this call (grown when full)."""
+    if next_id[0] - next_id[1] >= status.shape[0]:
+        grown = np.zeros(status.shape[0] * 2, np.int8)
+        grown[: status.shape[0]] = status
+        return grown
+    return status
+
+
+@nb.njit(cache=True, nogil=True)
+def _pocket_is_big(explored, r, c, min_area, mark, status, next_id, queue):
+    """Whether the 4-connected unknown pocket of crop cell (r, c) holds >= min_area cells (`_flood`,
+    or the answer of the flood of this call that visited it)."""
+    base = next_id[1]
+    m = mark[r, c]
+    if m < base:
+        _flood(explored, r, c, min_area, mark, status, next_id, queue)
+        m = mark[r, c]
+    return status[m - base] == 1
+
+
+@nb.njit(cache=True, nogil=True)
+def _is_hit(explored, r, c, min_area, mark, status, next_id, queue):
+    """Whether frontier candidate (r, c) is a frontier cell: on the crop's edge, or 4-adjacent to an
+    unknown cell of a big pocket. Returns (hit, status) (status may have grown)."""
+    h, w = explored.shape
+    if r == 0 or r == h - 1 or c == 0 or c == w - 1:
+        return True, status
+    for k in range(4):
+        nr = r + (1 if k == 0 else -1 if k == 1 else 0)
+        nc = c + (1 if k == 2 else -1 if k == 3 else 0)
+        if not explored[nr, nc]:
+            status = _room(status, next_id)
+            if _pocket_is_big(explored, nr, nc, min_area, mark, status, next_id, queue):
+                return True, status
+    return False, status
 
 
 @nb.njit(cache=True, nogil=True)
@@ -96,41 +134,42 @@ def frontier_candidates(explored, obstacles):
 
 
 @nb.njit(cache=True, nogil=True)
-def frontier_segments(explored, cand_r, cand_c, min_pocket_cells, min_cells, mark, mark_base, index):
-    """Frontier cells grouped into 8-connected segments, as cv2 connected components would.
-
-    explored: (h, w) bool crop; cand_r, cand_c: (C,) the cells of `frontier_candidates`. A
-    candidate is a frontier cell when it lies on the crop's edge or is 4-adjacent to an unknown
-    cell whose 4-connected unknown pocket (within the crop) holds at least ``min_pocket_cells``
-    cells. Segments with fewer than ``min_cells`` cells are dropped. mark: (h, w) int32 scratch
-    whose values below ``mark_base`` are stale (the caller moves the base past every id used);
-    index: (h, w) int32 scratch, all -1 (left so). Returns ``cells`` (K, 2) int64 grouped by
-    segment (segments in cv2's order, by their first 2 x 2 block; cells in raster order within
-    each), ``offsets`` (S + 1,) int64, and the next free mark.
-    """
-    h, w = explored.shape
+def frontier_cells(explored, cand_r, cand_c, min_pocket_cells, mark, mark_base):
+    """The frontier cells among the candidates of `frontier_candidates`: those on the crop's edge or
+    4-adjacent to an unknown cell whose 4-connected unknown pocket (within the crop) holds at least
+    ``min_pocket_cells`` cells. mark: (h, w) int32 scratch whose values below ``mark_base`` are stale
+    (the caller moves the base past every id used). Returns their rows and cols (raster order) and
+    the next free mark."""
     next_id = np.array([mark_base, mark_base], np.int64)
     status = np.zeros(16, np.int8)
     queue = np.empty((int(min_pocket_cells) + 2, 2), np.int64)
     keep = np.zeros(cand_r.shape[0], np.bool_)
     for q in range(cand_r.shape[0]):
-        r, c = cand_r[q], cand_c[q]
-        hit = r == 0 or r == h - 1 or c == 0 or c == w - 1
-        if not hit:
-            for k in range(4):
-                nr = r + (1 if k == 0 else -1 if k == 1 else 0)
-                nc = c + (1 if k == 2 else -1 if k == 3 else 0)
-                if not explored[nr, nc]:
-                    if next_id[0] - next_id[1] >= status.shape[0]:
-                        grown = np.zeros(status.shape[0] * 2, np.int8)
-                        grown[: status.shape[0]] = status
-                        status = grown
-                    if _pocket_is_big(explored, nr, nc, min_pocket_cells, mark, status, next_id, queue):
-                        hit = True
-                        break
-        keep[q] = hit
-    fr = cand_r[keep]
-    fc = cand_c[keep]
+        keep[q], status = _is_hit(explored, cand_r[q], cand_c[q], min_pocket_cells, mark, status, next_id, queue)
+    return cand_r[keep], cand_c[keep], next_id[0]
+
+
+@nb.njit(cache=True, nogil=True)
+def frontier_segments(explored, cand_r, cand_c, min_pocket_cells, min_cells, mark, mark_base, index):
+    """Frontier cells grouped into 8-connected segments, as cv2 connected components would.
+
+    explored: (h, w) bool crop; cand_r, cand_c: (C,) the cells of `frontier_candidates`, of which
+    `frontier_cells` keeps the frontier cells; `group_segments` groups them (segments with fewer
+    than ``min_cells`` cells are dropped). mark, mark_base: as `frontier_cells`; index: (h, w) int32
+    scratch, all -1 (left so). Returns ``cells`` (K, 2) int64 grouped by segment (segments in cv2's
+    order, by their first 2 x 2 block; cells in raster order within each), ``offsets`` (S + 1,)
+    int64, and the next free mark.
+    """
+    fr, fc, next_mark = frontier_cells(explored, cand_r, cand_c, min_pocket_cells, mark, mark_base)
+    cells, offsets = group_segments(fr, fc, explored.shape[1], min_cells, index)
+    return cells, offsets, next_mark
+
+
+@nb.njit(cache=True, nogil=True)
+def group_segments(fr, fc, w, min_cells, index):
+    """Frontier cells (raster order, crop of width w) grouped 8-connected by a union-find, numbered
+    as cv2's block-based labelling numbers them; segments under ``min_cells`` cells are dropped.
+    index: (h, w) int32 scratch, all -1 (left so). Returns ``cells`` (K, 2) int64 and ``offsets``."""
     n = len(fr)
     parent = np.arange(n)
     for i in range(n):
@@ -183,7 +222,7 @@ def frontier_segments(explored, cand_r, cand_c, min_pocket_cells, min_cells, mar
         if k >= 0:
             cells[fill[k], 0], cells[fill[k], 1] = fr[i], fc[i]
             fill[k] += 1
-    return cells, offsets, next_id[0]
+    return cells, offsets
 
 
 @nb.njit(cache=True, nogil=True)
@@ -247,3 +286,163 @@ def label_pieces(cells, offsets, navigable, near_k, labels):
             for cc in range(max(c - near_k, 0), min(c + near_k + 1, w)):
                 if labels[rr, cc] < 0 and navigable[rr, cc]:
                     labels[rr, cc] = s
+
+
+@nb.njit(cache=True, nogil=True)
+def _push(rows, cols, n, r, c):
+    """Append (r, c) at n to growable lists; returns them (grown when full)."""
+    if n == rows.shape[0]:
+        grown_r = np.empty(2 * n, np.int64)
+        grown_c = np.empty(2 * n, np.int64)
+        grown_r[:n] = rows
+        grown_c[:n] = cols
+        rows, cols = grown_r, grown_c
+    rows[n] = r
+    cols[n] = c
+    return rows, cols
+
+
+@nb.njit(cache=True, nogil=True)
+def refresh_frontier_cells(explored, obstacles, prev_r, prev_c, boxes, min_pocket_cells, mark, mark_base, index):
+    """The frontier cells after a change, from those before it (what `frontier_candidates` +
+    `frontier_cells` would give, at the cost of the change).
+
+    Explored cells stay explored, so an unknown pocket only shrinks or splits where cells turned
+    explored, or, where the crop grew, gains the new unknown cells through the old crop's edge ring.
+    A cell's state can then change only (a) within a changed box grown by one cell, or (b) next to a
+    pocket that is now small and changed, and such a pocket has an unknown cell in (a) (it lost cells
+    there, or the explored cells that close it off from the rest of the ring are new). A pocket that is
+    now big was big before, provided the old ring was all unknown and itself a big pocket (the caller
+    checks): a pocket that reaches the new cells reached the ring before. So (b)'s pockets are
+    flooded from the unknown cells of (a), the cells of (a) and (b) are tested again, and every other
+    cell keeps its state (tests/nav_maps/test_incremental.py compares with a detection from scratch).
+
+    explored, obstacles: (h, w) bool crop; prev_r, prev_c: (F,) the frontier cells before (crop cells,
+    raster order; the old crop lies within this one); boxes: (B, 4) int64 crop (r0, r1, c0, c1),
+    half-open, the changed boxes grown by one and clipped. mark, mark_base, index: as
+    `frontier_segments` (index is left all -1). Returns the frontier cells (rows, cols, raster order)
+    and the next mark.
+    """
+    h, w = explored.shape
+    next_id = np.array([mark_base, mark_base], np.int64)
+    status = np.zeros(16, np.int8)
+    queue = np.empty((int(min_pocket_cells) + 2, 2), np.int64)
+    qr = np.empty(1024, np.int64)
+    qc = np.empty(1024, np.int64)
+    n_q = 0
+    # (a): the explored cells of the boxes; the unknown ones seed the floods of (b)
+    sr = np.empty(1024, np.int64)
+    sc = np.empty(1024, np.int64)
+    n_s = 0
+    for b in range(boxes.shape[0]):
+        for r in range(boxes[b, 0], boxes[b, 1]):
+            for c in range(boxes[b, 2], boxes[b, 3]):
+                if not explored[r, c]:
+                    sr, sc = _push(sr, sc, n_s, r, c)
+                    n_s += 1
+                elif index[r, c] != -2:
+                    index[r, c] = -2
+                    qr, qc = _push(qr, qc, n_q, r, c)
+                    n_q += 1
+    for s in range(n_s):
+        r, c = sr[s], sc[s]
+        if explored[r, c] or mark[r, c] >= mark_base:
+            continue  # flooded already in this call (a small pocket's neighbours are queued then)
+        status = _room(status, next_id)
+        n = _flood(explored, r, c, min_pocket_cells, mark, status, next_id, queue)
+        if status[mark[r, c] - mark_base] == 1:
+            continue
+        for i in range(n):  # (b): the explored cells next to a small pocket
+            pr, pc = queue[i, 0], queue[i, 1]
+            for d in range(4):
+                nr = pr + (1 if d == 0 else -1 if d == 1 else 0)
+                nc = pc + (1 if d == 2 else -1 if d == 3 else 0)
+                if 0 <= nr < h and 0 <= nc < w and explored[nr, nc] and index[nr, nc] != -2:
+                    index[nr, nc] = -2
+                    qr, qc = _push(qr, qc, n_q, nr, nc)
+                    n_q += 1
+    # test the queued cells again; keep the others' state
+    hr = np.empty(max(n_q, 1), np.int64)
+    hc = np.empty(max(n_q, 1), np.int64)
+    n_h = 0
+    for i in range(n_q):
+        r, c = qr[i], qc[i]
+        if obstacles[r, c]:
+            continue
+        edge = r == 0 or r == h - 1 or c == 0 or c == w - 1
+        if not (edge or not explored[r - 1, c] or not explored[r + 1, c] or not explored[r, c - 1] or not explored[r, c + 1]):
+            continue
+        hit, status = _is_hit(explored, r, c, min_pocket_cells, mark, status, next_id, queue)
+        if hit:
+            hr[n_h] = r
+            hc[n_h] = c
+            n_h += 1
+    n_p = prev_r.shape[0]
+    flat = np.empty(n_p + n_h, np.int64)
+    n_f = 0
+    for i in range(n_p):
+        if index[prev_r[i], prev_c[i]] != -2:
+            flat[n_f] = prev_r[i] * w + prev_c[i]
+            n_f += 1
+    for i in range(n_h):
+        flat[n_f] = hr[i] * w + hc[i]
+        n_f += 1
+    for i in range(n_q):
+        index[qr[i], qc[i]] = -1
+    flat = np.sort(flat[:n_f])
+    return flat // w, flat % w, next_id[0]
+
+
+@nb.njit(cache=True, nogil=True)
+def split_pieces(cells, offsets, whole, origin_r, origin_c, max_r):
+    """Every segment split in halves across its principal axis until each piece's cells lie within
+    ``max_r`` of the piece's mean (as ApexNav/FUEL split large frontiers), so a long frontier offers
+    several targets; segments with ``whole`` set stay as they are. The split is done in global cells
+    (crop + origin), so it does not depend on where the crop starts, and gives the pieces of
+    `_explore_pieces.split_segment` in its order (tests/nav_maps/test_incremental.py compares them).
+
+    cells: (K, 2) int64 crop cells; offsets: (S + 1,) int64; whole: (S,) bool. Returns the pieces'
+    cells (K, 2) int64 (crop cells) and offsets."""
+    n = cells.shape[0]
+    out = np.empty((n, 2), np.int64)
+    offs = np.zeros(n + 1, np.int64)
+    n_p = 0
+    fill = 0
+    lim = max_r * max_r
+    for s in range(offsets.shape[0] - 1):
+        seg = cells[offsets[s]:offsets[s + 1]]
+        if whole[s]:
+            out[fill:fill + seg.shape[0]] = seg
+            fill += seg.shape[0]
+            n_p += 1
+            offs[n_p] = fill
+            continue
+        g = seg.copy()
+        g[:, 0] += origin_r
+        g[:, 1] += origin_c
+        todo = [g]
+        while len(todo) > 0:
+            c = todo.pop()
+            k = c.shape[0]
+            cf = c.astype(np.float64)
+            mean = np.empty(2)
+            mean[0] = cf[:, 0].sum() / k  # integer-valued sums are exact in any order: numpy's mean
+            mean[1] = cf[:, 1].sum() / k
+            d = cf - mean
+            worst = 0.0
+            for i in range(k):
+                v = d[i, 0] * d[i, 0] + d[i, 1] * d[i, 1]
+                if v > worst:
+                    worst = v
+            if k < 4 or worst <= lim:
+                out[fill:fill + k, 0] = c[:, 0] - origin_r
+                out[fill:fill + k, 1] = c[:, 1] - origin_c
+                fill += k
+                n_p += 1
+                offs[n_p] = fill
+                continue
+            axis = np.linalg.eigh(d.T @ d)[1][:, -1].copy()
+            side = d @ axis > 0
+            todo.append(c[side])
+            todo.append(c[~side])
+    return out, offs[: n_p + 1].copy()

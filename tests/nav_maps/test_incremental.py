@@ -247,9 +247,10 @@ def test_a_frame_that_changed_no_cell_reuses_the_paths_and_frontiers_and_a_chang
     maps = mapped(boxes, frames[:2])
     ex = Explorer(ExploreConfig(max_candidates=cap), maps.cfg)
     searches, detections = [], []
-    real_search, real_detect = getattr(K, kernel), FD.frontier_candidates
+    real_search, real_detect, real_refresh = getattr(K, kernel), FD.frontier_candidates, FD.refresh_frontier_cells
     monkeypatch.setattr(K, kernel, lambda *a: searches.append(1) or real_search(*a))
-    monkeypatch.setattr(FD, "frontier_candidates", lambda *a: detections.append(1) or real_detect(*a))
+    monkeypatch.setattr(FD, "frontier_candidates", lambda *a: detections.append("whole") or real_detect(*a))
+    monkeypatch.setattr(FD, "refresh_frontier_cells", lambda *a: detections.append("refresh") or real_refresh(*a))
     xy = np.zeros(2)
     first = ex.best_frontier(maps, xy, 0.0)
     before = [(tuple(f.target_cell), f.info_gain, f.cost_m, f.path_cells.tobytes()) for f in ex.frontiers]
@@ -270,7 +271,8 @@ def test_a_frame_that_changed_no_cell_reuses_the_paths_and_frontiers_and_a_chang
     maps.integrate(depth, CAMERA, T, 0.3)
     assert maps.change_log[-1][1] != ()
     ex.best_frontier(maps, xy, 0.0)
-    assert (len(searches), len(detections)) == (2, 3)  # the fresh explorer detected, but its search came from the cache
+    # the fresh explorer detected whole, but its search came from the cache; ex refreshed its frontier cells
+    assert (len(searches), detections) == (2, ["whole", "whole", "refresh"])
 
 
 def _viewpoints_by_target(ex):
@@ -301,14 +303,88 @@ def test_an_end_heading_cut_by_the_crop_edge_is_read_again_once_the_crop_grows()
     assert _viewpoints_by_target(ex) != before  # the crop's growth turned some end viewpoint
 
 
-def test_a_segment_is_split_the_same_wherever_the_crop_starts():
-    from aecnav_cli.nav._explore_pieces import FrontierPieces, split_segment
+def test_segments_are_split_as_the_numpy_reference_splits_them_wherever_the_crop_starts():
+    from aecnav_cli.nav._explore_pieces import split_segment
 
     rng = np.random.default_rng(0)
-    seg = np.unique(np.stack([rng.integers(300, 340, 200), rng.integers(500, 520, 200)], 1), axis=0)
-    pieces = FrontierPieces(ExploreConfig(), MapConfig(size_cells=1000))
-    want = [p.tolist() for p in split_segment(seg.astype(np.int64), 20.0)]
-    for origin in ((0, 0), (250, 480), (299, 7)):
-        got = pieces.split(seg - origin, origin, 20.0)
-        assert [(p + origin).tolist() for p in got] == want
-    assert len(want) > 1 and len(pieces._splits) == 1  # one entry: the same segment in global cells
+    segs = []
+    for i in range(120):  # random walks (curved frontiers) and noisy lines, long and short
+        k = int(rng.integers(3, 400))
+        if i % 2:
+            seg = np.cumsum(rng.integers(-1, 2, (k, 2)), axis=0)
+        else:
+            t = np.arange(k)
+            seg = np.stack([t * int(rng.integers(0, 2)) + rng.integers(0, 3, k), t], 1)
+        segs.append(np.unique(seg + 400 + 40 * (i % 7), axis=0).astype(np.int64))
+    cells = np.concatenate(segs)
+    offsets = np.cumsum([0] + [len(x) for x in segs]).astype(np.int64)
+    whole = FD.segments_within(cells, offsets, 20.0)
+    want = [p.tolist() for seg, w in zip(segs, whole) for p in ([seg] if w else split_segment(seg, 20.0))]
+    assert len(want) > 2 * len(segs) and not whole.all() and whole.any()
+    for origin in ((0, 0), (250, 380), (299, 7)):
+        got, off = FD.split_pieces(cells - origin, offsets, whole, origin[0], origin[1], 20.0)
+        assert [(got[off[i]:off[i + 1]] + origin).tolist() for i in range(len(off) - 1)] == want
+
+
+def _grow_randomly(maps, rng, steps: int, edge: bool):
+    """Yield after each of ``steps`` random map changes declared through `TopDownMaps.touch`: explored
+    blobs with unknown holes, rectangles that close pockets, obstacles toggled on explored cells, the
+    touched bounds (the crop) growing; with ``edge`` the changes reach the map's border."""
+    n = maps.cfg.size_cells
+    lo, hi = (0, n) if edge else (20, n - 20)
+    for _ in range(steps):
+        b = maps.bounds
+        cr, cc = (n // 2, n // 2) if maps.frames == 0 else (int(rng.integers(b[0], b[1])), int(rng.integers(b[2], b[3])))
+        hr, hc = int(rng.integers(3, 30)), int(rng.integers(3, 30))
+        box = (max(cr - hr, lo), min(cr + hr, hi), max(cc - hc, lo), min(cc + hc, hi))
+        win = (slice(box[0], box[1]), slice(box[2], box[3]))
+        kind = rng.random()
+        if kind < 0.6:  # a blob with holes of every size
+            blob = cv2.dilate((rng.random((box[1] - box[0], box[3] - box[2])) < 0.05).astype(np.uint8), np.ones((5, 5), np.uint8))
+            maps.explored[win] |= blob.astype(bool)
+        elif kind < 0.8:  # a solid rectangle: pockets inside it close, pockets it cuts shrink
+            maps.explored[win] = True
+        else:  # obstacles appear and vanish on explored cells
+            flip = (rng.random((box[1] - box[0], box[3] - box[2])) < 0.2) & maps.explored[win]
+            maps.obstacles[win] ^= flip
+        maps.bounds = box if maps.frames == 0 else (min(b[0], box[0]), max(b[1], box[1]), min(b[2], box[2]), max(b[3], box[3]))
+        maps.frames += 1
+        maps.touch(box, ())
+        yield
+
+
+@pytest.mark.parametrize("seed, min_pocket_area, edge", [(0, 0.05, False), (1, 0.2, False), (2, 1.0, False), (3, 0.05, True), (4, 0.0, False)])
+def test_refreshed_frontier_pieces_equal_a_detection_from_scratch(seed, min_pocket_area, edge):
+    from aecnav_cli.nav._explore_pieces import FrontierPieces
+    from aecnav_cli.nav._grid_paths import known_crop
+    from aecnav_cli.nav.maps import TopDownMaps
+
+    rng = np.random.default_rng(seed)
+    maps = TopDownMaps(MapConfig(size_cells=200))
+    cfg = ExploreConfig(min_pocket_area=min_pocket_area, min_frontier_cells=3)
+    kept = FrontierPieces(cfg, maps.cfg)
+    compared, whole, last = 0, 0, None
+    for _ in _grow_randomly(maps, rng, 60, edge):
+        crop = known_crop(maps)
+        # detected whole: the first call, and a crop that grew from one whose edge ring is no big pocket
+        small_ring = last is not None and 2 * (last[1] - last[0] + last[3] - last[2]) - 4 < min_pocket_area / 0.05**2
+        whole += last is None or (crop != last and small_ring)
+        last = crop
+        expl = maps.explored[crop[0]:crop[1], crop[2]:crop[3]]
+        got = kept.pieces(maps, expl, crop)
+        want = FrontierPieces(cfg, maps.cfg).pieces(maps, expl, crop)
+        assert (got is None) == (want is None)
+        if got is not None:
+            assert got[0].tolist() == want[0].tolist() and got[1].tolist() == want[1].tolist()
+            compared += len(got[1]) - 1
+    assert compared > 100
+    if edge:
+        assert kept.detections > whole  # a crop clipped at the map's border is detected whole
+    else:
+        assert kept.detections == whole < 30  # every other call refreshed the frontier cells
+    maps.explored[:] = False  # a hand edit nobody declared a box for: detected whole
+    maps.touch()
+    crop = known_crop(maps)
+    before = kept.detections
+    kept.pieces(maps, maps.explored[crop[0]:crop[1], crop[2]:crop[3]], crop)
+    assert kept.detections == before + 1
