@@ -72,7 +72,8 @@ class EndLooks:
 
 class SpreadTiles:
     """max - min of the value map over its seen cells (confidence > 0), from per-tile extremes of
-    which only the tiles the value map changed in since the last call are recomputed."""
+    which only the tiles the value map changed in since the last call are recomputed (all the tiles
+    of the touched cells when the changes are not known)."""
 
     def __init__(self, size_cells: int) -> None:
         nt = -(-size_cells // SPREAD_TILE)
@@ -88,8 +89,11 @@ class SpreadTiles:
         """The value map's spread over its seen cells now; 0 when none is seen."""
         b, nt = SPREAD_TILE, self._min.shape[0]
         boxes = changes_since(maps.value_log, self._version) if self._maps is maps else None
-        if boxes is None:
-            FK.block_minmax(maps.value, maps.confidence, b, 0, nt, 0, nt, self._min, self._max)
+        if boxes is None:  # every tile of the touched cells (`TopDownMaps.bounds`): the others have seen nothing
+            self._min.fill(np.inf)
+            self._max.fill(-np.inf)
+            r0, r1, c0, c1 = getattr(maps, "bounds", (0, maps.value.shape[0], 0, maps.value.shape[1]))
+            FK.block_minmax(maps.value, maps.confidence, b, r0 // b, -(-r1 // b), c0 // b, -(-c1 // b), self._min, self._max)
         else:
             for box in boxes:
                 FK.block_minmax(maps.value, maps.confidence, b, box[0] // b, -(-box[1] // b), box[2] // b, -(-box[3] // b),

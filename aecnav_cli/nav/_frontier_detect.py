@@ -289,17 +289,11 @@ def label_pieces(cells, offsets, navigable, near_k, labels):
 
 
 @nb.njit(cache=True, nogil=True)
-def _push(rows, cols, n, r, c):
-    """Append (r, c) at n to growable lists; returns them (grown when full)."""
-    if n == rows.shape[0]:
-        grown_r = np.empty(2 * n, np.int64)
-        grown_c = np.empty(2 * n, np.int64)
-        grown_r[:n] = rows
-        grown_c[:n] = cols
-        rows, cols = grown_r, grown_c
-    rows[n] = r
-    cols[n] = c
-    return rows, cols
+def _grown(a, n):
+    """a copy of a's first n entries with room for as many again."""
+    out = np.empty(2 * n + 64, a.dtype)
+    out[:n] = a[:n]
+    return out
 
 
 @nb.njit(cache=True, nogil=True)
@@ -327,22 +321,27 @@ def refresh_frontier_cells(explored, obstacles, prev_r, prev_c, boxes, min_pocke
     next_id = np.array([mark_base, mark_base], np.int64)
     status = np.zeros(16, np.int8)
     queue = np.empty((int(min_pocket_cells) + 2, 2), np.int64)
-    qr = np.empty(1024, np.int64)
-    qc = np.empty(1024, np.int64)
+    area = 0
+    for b in range(boxes.shape[0]):
+        area += (boxes[b, 1] - boxes[b, 0]) * (boxes[b, 3] - boxes[b, 2])
+    qr = np.empty(area + 64, np.int64)  # (b) adds to it, growing it if needed
+    qc = np.empty(area + 64, np.int64)
+    sr = np.empty(area, np.int64)
+    sc = np.empty(area, np.int64)
     n_q = 0
-    # (a): the explored cells of the boxes; the unknown ones seed the floods of (b)
-    sr = np.empty(1024, np.int64)
-    sc = np.empty(1024, np.int64)
     n_s = 0
+    # (a): the explored cells of the boxes; the unknown ones seed the floods of (b)
     for b in range(boxes.shape[0]):
         for r in range(boxes[b, 0], boxes[b, 1]):
             for c in range(boxes[b, 2], boxes[b, 3]):
                 if not explored[r, c]:
-                    sr, sc = _push(sr, sc, n_s, r, c)
+                    sr[n_s] = r
+                    sc[n_s] = c
                     n_s += 1
                 elif index[r, c] != -2:
                     index[r, c] = -2
-                    qr, qc = _push(qr, qc, n_q, r, c)
+                    qr[n_q] = r
+                    qc[n_q] = c
                     n_q += 1
     for s in range(n_s):
         r, c = sr[s], sc[s]
@@ -359,7 +358,10 @@ def refresh_frontier_cells(explored, obstacles, prev_r, prev_c, boxes, min_pocke
                 nc = pc + (1 if d == 2 else -1 if d == 3 else 0)
                 if 0 <= nr < h and 0 <= nc < w and explored[nr, nc] and index[nr, nc] != -2:
                     index[nr, nc] = -2
-                    qr, qc = _push(qr, qc, n_q, nr, nc)
+                    if n_q == qr.shape[0]:
+                        qr, qc = _grown(qr, n_q), _grown(qc, n_q)
+                    qr[n_q] = nr
+                    qc[n_q] = nc
                     n_q += 1
     # test the queued cells again; keep the others' state
     hr = np.empty(max(n_q, 1), np.int64)

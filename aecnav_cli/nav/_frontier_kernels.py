@@ -407,18 +407,24 @@ def disk_readout(value, confidence, targets, disk, use_median):
 @nb.njit(cache=True, nogil=True)
 def block_minmax(value, confidence, block, br0, br1, bc0, bc1, bmin, bmax):
     """Min and max of ``value`` over the cells with confidence > 0, per block x block tile, for tiles
-    [br0, br1) x [bc0, bc1); written to bmin, bmax ((nb, nb) float32; +inf / -inf where none)."""
+    [br0, br1) x [bc0, bc1); written to bmin, bmax ((nb, nb) float32; +inf / -inf where none).
+    Read row by row across the tiles (a tile at a time, its rows a page apart, cost TLB misses)."""
     n0, n1 = value.shape
+    c_lo, c_hi = bc0 * block, min(bc1 * block, n1)
     for bi in range(br0, br1):
         for bj in range(bc0, bc1):
-            lo, hi = np.float32(np.inf), np.float32(-np.inf)
-            for r in range(bi * block, min((bi + 1) * block, n0)):
-                for c in range(bj * block, min((bj + 1) * block, n1)):
+            bmin[bi, bj] = np.inf
+            bmax[bi, bj] = -np.inf
+        for r in range(bi * block, min((bi + 1) * block, n0)):
+            for c0 in range(c_lo, c_hi, block):
+                bj = c0 // block
+                lo, hi = bmin[bi, bj], bmax[bi, bj]
+                for c in range(c0, min(c0 + block, c_hi)):
                     if confidence[r, c] > 0:
                         x = value[r, c]
                         if x < lo:
                             lo = x
                         if x > hi:
                             hi = x
-            bmin[bi, bj] = lo
-            bmax[bi, bj] = hi
+                bmin[bi, bj] = lo
+                bmax[bi, bj] = hi

@@ -68,7 +68,8 @@ def _slot_of(keys, slot, r, c, hd):
 @nb.njit(cache=True, nogil=True)
 def _forget_records(slot, counters):
     """Drop every frontier record (the entries stay)."""
-    slot[:, RECORD] = -1
+    if counters[N_REC] != 0:  # else none is filed: every slot's RECORD is -1 already
+        slot[:, RECORD] = -1
     counters[N_REC] = 0
     counters[MEM_TOP] = 0
     counters[REC_TOP] = 0
@@ -77,7 +78,8 @@ def _forget_records(slot, counters):
 @nb.njit(cache=True, nogil=True)
 def _forget_all(slot, counters):
     """Drop every entry and record; a new epoch (slots resolved before it are stale)."""
-    slot[:, STATE] = EMPTY
+    if counters[USED] != 0:  # else every slot is EMPTY already (USED counts the slots not EMPTY)
+        slot[:, STATE] = EMPTY
     counters[EPOCH] += 1
     counters[TOP] = 0
     counters[USED] = 0

@@ -236,6 +236,17 @@ def test_the_value_spread_from_tiles_equals_the_whole_map_spread_frame_after_fra
     maps.value[seen] = 0.25  # a hand edit, declared: every tile is read again
     maps.touch()
     assert ex._spread.spread(maps) == 0.0
+    # other maps whose touched cells cover fewer tiles: the tiles of the first maps are not read again
+    from aecnav_cli.nav.maps import TopDownMaps
+
+    small = TopDownMaps(maps.cfg)
+    small.value[90:110, 90:110], small.confidence[90:110, 90:110] = 0.5, 1.0
+    small.bounds, small.frames = (90, 110, 90, 110), 1
+    small.touch()
+    maps.value[seen] = np.linspace(0.0, 1.0, int(seen.sum()))
+    maps.touch()
+    assert ex._spread.spread(maps) == pytest.approx(1.0)
+    assert ex._spread.spread(small) == 0.0
 
 
 @pytest.mark.parametrize("cap, kernel", [(0, "shortest_paths"), (24, "shortest_paths"), (1, "shortest_paths_bounded")])
