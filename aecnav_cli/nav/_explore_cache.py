@@ -46,10 +46,13 @@ class EndLooks:
         boxes = changes_since(maps.change_log, self._version) if self._maps is maps else None
         if boxes is None:
             self._cache.clear()
-        elif boxes:
-            self._cache = {rc: v for rc, v in self._cache.items()
-                           if not any(b[0] < rc[0] + end_k + 1 and rc[0] - end_k < b[1] and b[2] < rc[1] + end_k + 1 and rc[1] - end_k < b[3]
-                                      for b in boxes)}
+        elif boxes and self._cache:  # drop the headings whose square meets a changed box
+            rc = np.array(list(self._cache), np.int64)
+            b = np.asarray(boxes, np.int64)
+            r, c = rc[:, :1], rc[:, 1:]
+            hit = ((b[:, 0] < r + end_k + 1) & (r - end_k < b[:, 1]) & (b[:, 2] < c + end_k + 1) & (c - end_k < b[:, 3])).any(axis=1)
+            if hit.any():
+                self._cache = {k: v for k, v, h in zip(self._cache, self._cache.values(), hit.tolist()) if not h}
         self._maps, self._version = maps, maps.version
         known = np.zeros(len(targets), bool)
         look = np.full(len(targets), np.nan)
