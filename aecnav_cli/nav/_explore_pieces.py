@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from aecnav_cli.nav import _frontier_detect as FD
+from aecnav_cli.nav import _frontier_kernels as FK
 from aecnav_cli.nav import _grid_kernels as GK
 from aecnav_cli.nav._explore_cache import changes_since
 from aecnav_cli.nav.params import ExploreConfig, MapConfig
@@ -50,7 +51,7 @@ def piece_distances_m(cells: np.ndarray, starts: np.ndarray, cell: np.ndarray, c
     """(S,) metres from ``cell`` to the nearest cell of each piece; cells: (K, 2) int in the frame of
     ``cell``, starts: (S,) index of each piece's first cell. `Explorer._hysteresis` matches the
     pursued frontier by it, and the cap keeps that same frontier."""
-    return np.minimum.reduceat(np.hypot(*(cells - cell).T), starts) * cell_size
+    return FK.piece_min_hypot(cells, np.asarray(starts, np.int64), int(cell[0]), int(cell[1])) * cell_size
 
 
 def _pursued_piece(cells: np.ndarray, offsets: np.ndarray, origin: tuple[int, int], pursued_cell: np.ndarray | None,
@@ -59,7 +60,7 @@ def _pursued_piece(cells: np.ndarray, offsets: np.ndarray, origin: tuple[int, in
     cell lies within MATCH_RADIUS_M (the first on ties, as `Explorer._hysteresis` matches), else -1."""
     if pursued_cell is None:
         return -1
-    seg_d = piece_distances_m(cells + origin, offsets[:-1], pursued_cell, cell_size)
+    seg_d = piece_distances_m(cells, offsets[:-1], np.asarray(pursued_cell) - origin, cell_size)
     idx = np.arange(len(seg_d)) if among is None else among
     j = int(np.argmin(seg_d[idx]))
     return int(idx[j]) if seg_d[idx[j]] <= MATCH_RADIUS_M else -1
@@ -96,6 +97,7 @@ class FrontierPieces:
         self._mark_next = 1
         self._memo = None  # ((geometry version, crop), pieces) of the last call
         self._front = None  # (maps, version, crop, (rows, cols) global, ring_ok): the frontier cells of the last detection
+        self._last_split = None  # (max_r, the arguments of FD.split_pieces that describe the last call's segments)
         self.detections = 0
         """Detections from scratch (the others were refreshed from the change log); tests count them."""
 
@@ -129,10 +131,24 @@ class FrontierPieces:
         if whole.all():
             cells, offsets = seg_cells, seg_off
         else:
-            cells, offsets = FD.split_pieces(seg_cells, seg_off, whole, r0, c0, float(max_r))
+            cells, offsets = self._split(seg_cells, seg_off, whole, (r0, c0), float(max_r))
         for arr in (cells, offsets):
             arr.flags.writeable = False
         self._memo = (key, (cells, offsets))
+        return cells, offsets
+
+    def _split(self, seg_cells: np.ndarray, seg_off: np.ndarray, whole: np.ndarray, origin: tuple[int, int], max_r: float):
+        """`FD.split_pieces` of the segments (crop cells), reusing the pieces of the last call's segments
+        whose cells did not change (kept in global cells, for this ``max_r``)."""
+        last = self._last_split
+        if last is None or last[0] != max_r:
+            e2, e1 = np.zeros((0, 2), np.int64), np.zeros(1, np.int64)
+            last = (max_r, np.zeros(0, np.int64), np.zeros(0, np.int64), e2, e1, e2, e1, e1)
+        cells, offsets, seg_piece = FD.split_pieces(seg_cells, seg_off, whole, origin[0], origin[1], max_r, *last[1:])
+        g = np.asarray(origin, np.int64)
+        keys = (seg_cells[seg_off[:-1], 0] + g[0] << 32) + seg_cells[seg_off[:-1], 1] + g[1]
+        order = np.argsort(keys, kind="stable")
+        self._last_split = (max_r, keys[order], order, seg_cells + g, seg_off, cells + g, offsets, seg_piece)
         return cells, offsets
 
     def _frontier_cells(self, maps, expl: np.ndarray, obst: np.ndarray, crop: tuple[int, int, int, int], min_pocket: float):

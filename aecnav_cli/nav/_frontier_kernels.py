@@ -428,3 +428,21 @@ def block_minmax(value, confidence, block, br0, br1, bc0, bc1, bmin, bmax):
                             hi = x
                 bmin[bi, bj] = lo
                 bmax[bi, bj] = hi
+
+
+@nb.njit(cache=True, nogil=True)
+def piece_min_hypot(cells, starts, r, c):
+    """(S,) float64: per piece, the smallest hypot(cell - (r, c)) over its cells; cells: (K, 2) int,
+    piece i = rows ``starts[i]:starts[i + 1]`` (the last runs to the end). libm's hypot, as np.hypot."""
+    n_s = starts.shape[0]
+    out = np.empty(n_s, np.float64)
+    for s in range(n_s):
+        a = starts[s]
+        b = starts[s + 1] if s + 1 < n_s else cells.shape[0]
+        best = np.inf
+        for i in range(a, b):
+            d = math.hypot(float(cells[i, 0] - r), float(cells[i, 1] - c))
+            if d < best:
+                best = d
+        out[s] = best
+    return out

@@ -332,9 +332,21 @@ def test_segments_are_split_as_the_numpy_reference_splits_them_wherever_the_crop
     whole = FD.segments_within(cells, offsets, 20.0)
     want = [p.tolist() for seg, w in zip(segs, whole) for p in ([seg] if w else split_segment(seg, 20.0))]
     assert len(want) > 2 * len(segs) and not whole.all() and whole.any()
-    for origin in ((0, 0), (250, 380), (299, 7)):
-        got, off = FD.split_pieces(cells - origin, offsets, whole, origin[0], origin[1], 20.0)
+    from aecnav_cli.nav._explore_pieces import FrontierPieces
+
+    kept = FrontierPieces(ExploreConfig(), MapConfig(size_cells=1000))
+    for origin in ((0, 0), (250, 380), (299, 7)):  # the second and third calls reuse the first's pieces
+        got, off = kept._split(cells - origin, offsets, whole, origin, 20.0)
         assert [(got[off[i]:off[i + 1]] + origin).tolist() for i in range(len(off) - 1)] == want
+    # the next call: some segments the same, some grown by a cell, some gone, in another order
+    segs2 = [np.unique(np.vstack([seg, seg[-1:] + (0, 1)]), axis=0) if i % 3 == 0 else seg
+             for i, seg in enumerate(segs) if i % 5 != 1][::-1]
+    cells2 = np.concatenate(segs2)
+    offsets2 = np.cumsum([0] + [len(x) for x in segs2]).astype(np.int64)
+    whole2 = FD.segments_within(cells2, offsets2, 20.0)
+    want2 = [p.tolist() for seg, w in zip(segs2, whole2) for p in ([seg] if w else split_segment(seg, 20.0))]
+    got, off = kept._split(cells2 - (3, 4), offsets2, whole2, (3, 4), 20.0)
+    assert [(got[off[i]:off[i + 1]] + (3, 4)).tolist() for i in range(len(off) - 1)] == want2
 
 
 def _grow_randomly(maps, rng, steps: int, edge: bool):
