@@ -224,3 +224,30 @@ def project_depth(depth, stride, fx, fy, cx, cy, R, t, floor_z, h_min, h_max, d_
                     obstacles[r, c] = True
     for k in range(col_range.shape[0]):
         col_range[k] = math.sqrt(best2[k])
+
+
+@nb.njit(cache=True, nogil=True)
+def fuse_value_box(value, confidence, new_conf, score, min_conf):
+    """`maps.fuse_value` in one compiled pass (float32 throughout, as numpy computes it: score and
+    min_conf are np.float32), returning the half-open window box (r0, r1, c0, c1) of the cells it
+    changed, all -1 when none."""
+    h, w = new_conf.shape
+    br0, br1, bc0, bc1 = h, -1, w, -1
+    for r in range(h):
+        for c in range(w):
+            cn = new_conf[r, c]
+            co = confidence[r, c]
+            if cn < min_conf and cn < co:
+                continue
+            if not cn > 0:
+                continue
+            denom = co + cn
+            value[r, c] = (value[r, c] * co + score * cn) / denom
+            confidence[r, c] = (co * co + cn * cn) / denom
+            br0 = min(br0, r)
+            br1 = max(br1, r + 1)
+            bc0 = min(bc0, c)
+            bc1 = max(bc1, c + 1)
+    if br1 < 0:
+        return -1, -1, -1, -1
+    return br0, br1, bc0, bc1

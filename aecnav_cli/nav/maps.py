@@ -58,7 +58,8 @@ def disk_kernel(radius_cells: float) -> np.ndarray:
 
 
 def fuse_value(value: np.ndarray, confidence: np.ndarray, new_conf: np.ndarray, score: float, min_conf: float) -> None:
-    """VLFM's confidence-weighted fusion of one frame's score, in place.
+    """VLFM's confidence-weighted fusion of one frame's score, in place (`integrate` runs its compiled
+    twin, `_grid_kernels.fuse_value_box`, which tests/nav_maps/test_maps.py compares with it).
 
     value, confidence: (h, w) float32 map windows; new_conf: (h, w) float32, this frame's confidence
     (0 outside the visible cone). New confidences below ``min_conf`` that are also below the stored
@@ -241,8 +242,11 @@ class TopDownMaps:
         start = np.array([cam_rc[0] - r0, cam_rc[1] - c0])
         K.cast_cone(obst, start, ray_rel + heading, ray_range, heading, half_fov, VALUE_MIN_CONFIDENCE_IN_CONE, visible, conf)
         expl |= visible
+        value_box = ()
         if math.isfinite(scene_score):  # NaN: no score this frame (the encoder did not run)
-            fuse_value(self.value[r0:r1, c0:c1], self.confidence[r0:r1, c0:c1], conf, scene_score, cfg.value_min_confidence)
+            vb = K.fuse_value_box(self.value[r0:r1, c0:c1], self.confidence[r0:r1, c0:c1], conf, np.float32(scene_score),
+                                  np.float32(cfg.value_min_confidence))
+            value_box = () if vb[0] < 0 else (r0 + vb[0], r0 + vb[1], c0 + vb[2], c0 + vb[3])
 
         self._update_navigable(win)
         b = self.bounds
@@ -250,8 +254,7 @@ class TopDownMaps:
         self.last_window = win
         self.frames += 1
         flipped = obst != obst_before
-        self.touch(_box_of(flipped | (expl != expl_before), r0, c0), win if math.isfinite(scene_score) else (),
-                   np.argwhere(flipped & expl_before) + (r0, c0))
+        self.touch(_box_of(flipped | (expl != expl_before), r0, c0), value_box, np.argwhere(flipped & expl_before) + (r0, c0))
 
     # ---------------------------------------------------------------------------------------
     def _mark_disk(self, center_rc: np.ndarray, radius_m: float, obstacle: bool | None) -> None:

@@ -104,6 +104,30 @@ def test_value_fusion_by_hand_computed_numbers():
     assert np.allclose(conf, [[1.25 / 1.5, 0.1525 / 0.55, 0.3]], atol=1e-6)
 
 
+def test_the_compiled_value_fusion_equals_the_numpy_one_to_the_bit_and_boxes_what_it_changed():
+    from aecnav_cli.nav._grid_kernels import fuse_value_box
+
+    rng = np.random.default_rng(0)
+    for trial in range(20):
+        h, w = int(rng.integers(1, 40)), int(rng.integers(1, 40))
+        value = rng.random((h, w)).astype(np.float32)
+        conf = np.where(rng.random((h, w)) < 0.5, 0, rng.random((h, w))).astype(np.float32)
+        new = np.where(rng.random((h, w)) < 0.7, 0, rng.random((h, w))).astype(np.float32)
+        new[rng.random((h, w)) < 0.1] = np.float32(0.35)  # ties with min_conf, compared in float32
+        score, min_conf = float(rng.random()), 0.35
+        want_v, want_c = value.copy(), conf.copy()
+        fuse_value(want_v, want_c, new, score, min_conf)
+        got_v, got_c = value.copy(), conf.copy()
+        box = fuse_value_box(got_v, got_c, new, np.float32(score), np.float32(min_conf))
+        assert np.array_equal(got_v, want_v) and np.array_equal(got_c, want_c)
+        changed = (want_v != value) | (want_c != conf)
+        if changed.any():
+            rows, cols = np.nonzero(changed)
+            assert box[0] <= rows.min() and rows.max() < box[1] and box[2] <= cols.min() and cols.max() < box[3]
+        else:
+            assert box == (-1, -1, -1, -1) or not ((new > 0) & ~((new < np.float32(min_conf)) & (new < conf))).any()
+
+
 def test_cone_confidence_falls_off_as_cos_squared_of_the_angle():
     big = box_room(4.5, 4.5)
     T = pose_from_xy_yaw(-4.0, 0.0, 0.0)
