@@ -56,16 +56,6 @@ def _flood(explored, r, c, min_area, mark, status, next_id, queue):
 
 
 @nb.njit(cache=True, nogil=True)
-def _room(status, next_id):
-    """``status`` with room for one more flood id of this call (grown when full)."""
-    if next_id[0] - next_id[1] >= status.shape[0]:
-        grown = np.zeros(status.shape[0] * 2, np.int8)
-        grown[: status.shape[0]] = status
-        return grown
-    return status
-
-
-@nb.njit(cache=True, nogil=True)
 def _pocket_is_big(explored, r, c, min_area, mark, status, next_id, queue):
     """Whether the 4-connected unknown pocket of crop cell (r, c) holds >= min_area cells (`_flood`,
     or the answer of the flood of this call that visited it)."""
@@ -80,18 +70,18 @@ def _pocket_is_big(explored, r, c, min_area, mark, status, next_id, queue):
 @nb.njit(cache=True, nogil=True)
 def _is_hit(explored, r, c, min_area, mark, status, next_id, queue):
     """Whether frontier candidate (r, c) is a frontier cell: on the crop's edge, or 4-adjacent to an
-    unknown cell of a big pocket. Returns (hit, status) (status may have grown)."""
+    unknown cell of a big pocket. ``status`` must have room for 4 more floods (helpers here return
+    no arrays: numba counts references on every array passed back, which costs more than a flood)."""
     h, w = explored.shape
     if r == 0 or r == h - 1 or c == 0 or c == w - 1:
-        return True, status
+        return True
     for k in range(4):
         nr = r + (1 if k == 0 else -1 if k == 1 else 0)
         nc = c + (1 if k == 2 else -1 if k == 3 else 0)
         if not explored[nr, nc]:
-            status = _room(status, next_id)
             if _pocket_is_big(explored, nr, nc, min_area, mark, status, next_id, queue):
-                return True, status
-    return False, status
+                return True
+    return False
 
 
 @nb.njit(cache=True, nogil=True)
@@ -141,11 +131,11 @@ def frontier_cells(explored, cand_r, cand_c, min_pocket_cells, mark, mark_base):
     (the caller moves the base past every id used). Returns their rows and cols (raster order) and
     the next free mark."""
     next_id = np.array([mark_base, mark_base], np.int64)
-    status = np.zeros(16, np.int8)
+    status = np.zeros(4 * cand_r.shape[0] + 16, np.int8)  # at most 4 floods per candidate
     queue = np.empty((int(min_pocket_cells) + 2, 2), np.int64)
     keep = np.zeros(cand_r.shape[0], np.bool_)
     for q in range(cand_r.shape[0]):
-        keep[q], status = _is_hit(explored, cand_r[q], cand_c[q], min_pocket_cells, mark, status, next_id, queue)
+        keep[q] = _is_hit(explored, cand_r[q], cand_c[q], min_pocket_cells, mark, status, next_id, queue)
     return cand_r[keep], cand_c[keep], next_id[0]
 
 
@@ -319,7 +309,6 @@ def refresh_frontier_cells(explored, obstacles, prev_r, prev_c, boxes, min_pocke
     """
     h, w = explored.shape
     next_id = np.array([mark_base, mark_base], np.int64)
-    status = np.zeros(16, np.int8)
     queue = np.empty((int(min_pocket_cells) + 2, 2), np.int64)
     area = 0
     for b in range(boxes.shape[0]):
@@ -343,11 +332,11 @@ def refresh_frontier_cells(explored, obstacles, prev_r, prev_c, boxes, min_pocke
                     qr[n_q] = r
                     qc[n_q] = c
                     n_q += 1
+    status = np.zeros(n_s + 16, np.int8)  # at most a flood per seed, then 4 per queued cell (grown below)
     for s in range(n_s):
         r, c = sr[s], sc[s]
         if explored[r, c] or mark[r, c] >= mark_base:
             continue  # flooded already in this call (a small pocket's neighbours are queued then)
-        status = _room(status, next_id)
         n = _flood(explored, r, c, min_pocket_cells, mark, status, next_id, queue)
         if status[mark[r, c] - mark_base] == 1:
             continue
@@ -364,6 +353,10 @@ def refresh_frontier_cells(explored, obstacles, prev_r, prev_c, boxes, min_pocke
                     qc[n_q] = nc
                     n_q += 1
     # test the queued cells again; keep the others' state
+    used = next_id[0] - mark_base
+    grown = np.zeros(used + 4 * n_q + 16, np.int8)
+    grown[:used] = status[:used]
+    status = grown
     hr = np.empty(max(n_q, 1), np.int64)
     hc = np.empty(max(n_q, 1), np.int64)
     n_h = 0
@@ -374,8 +367,7 @@ def refresh_frontier_cells(explored, obstacles, prev_r, prev_c, boxes, min_pocke
         edge = r == 0 or r == h - 1 or c == 0 or c == w - 1
         if not (edge or not explored[r - 1, c] or not explored[r + 1, c] or not explored[r, c - 1] or not explored[r, c + 1]):
             continue
-        hit, status = _is_hit(explored, r, c, min_pocket_cells, mark, status, next_id, queue)
-        if hit:
+        if _is_hit(explored, r, c, min_pocket_cells, mark, status, next_id, queue):
             hr[n_h] = r
             hc[n_h] = c
             n_h += 1

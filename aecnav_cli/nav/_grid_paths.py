@@ -45,16 +45,19 @@ class PathField:
         return K.walk_back(self.parent, int(rc[0]), int(rc[1])).astype(np.int64) + self.origin
 
 
-def nearest_true(mask: np.ndarray, rc: np.ndarray, radius_cells: int) -> np.ndarray | None:
-    """The True cell of ``mask`` nearest to ``rc`` within a square of half-side radius_cells, or None."""
+def nearest_true(mask: np.ndarray, rc: np.ndarray, radius_cells: int, reached: bool = False) -> np.ndarray | None:
+    """The True cell of ``mask`` nearest to ``rc`` within a square of half-side radius_cells, or None.
+    reached: ``mask`` is a path field's distances, and the cells it reached (>= 0) count as True (read
+    in the square only)."""
     h, w = mask.shape
     r, c = int(rc[0]), int(rc[1])
-    if 0 <= r < h and 0 <= c < w and mask[r, c]:
+    if 0 <= r < h and 0 <= c < w and (mask[r, c] >= 0 if reached else mask[r, c]):
         return np.array([r, c])
     r0, r1, c0, c1 = max(r - radius_cells, 0), min(r + radius_cells + 1, h), max(c - radius_cells, 0), min(c + radius_cells + 1, w)
     if r0 >= r1 or c0 >= c1:
         return None
-    rr, cc = np.nonzero(mask[r0:r1, c0:c1])
+    square = mask[r0:r1, c0:c1]
+    rr, cc = np.nonzero(square >= 0 if reached else square)
     if rr.size == 0:
         return None
     d2 = (rr + r0 - r) ** 2 + (cc + c0 - c) ** 2

@@ -184,7 +184,7 @@ class Controller:
         if field is None:
             return None
         goal_rc = maps.world_to_cell(goal_xy) - field.origin
-        end = nearest_true(field.dist >= 0, goal_rc, int(math.ceil(GOAL_REACH_M / cs)))
+        end = nearest_true(field.dist, goal_rc, int(math.ceil(GOAL_REACH_M / cs)), reached=True)
         if end is None or np.hypot(*(end - goal_rc)) * cs > GOAL_REACH_M:
             return None
         return field, end

@@ -36,6 +36,8 @@ def world_to_cell(xy: np.ndarray, cell_size: float, size_cells: int) -> np.ndarr
     """xy: (..., 2) float world metres -> (..., 2) int64 (row, col). Not clipped to the grid."""
     xy = np.asarray(xy, dtype=np.float64)
     half = size_cells // 2
+    if xy.shape == (2,):  # one point (the agent, a goal): the same numbers without the array passes
+        return np.array([math.floor(xy[1] / cell_size) + half, math.floor(xy[0] / cell_size) + half], np.int64)
     col = np.floor(xy[..., 0] / cell_size).astype(np.int64) + half
     row = np.floor(xy[..., 1] / cell_size).astype(np.int64) + half
     return np.stack([row, col], axis=-1)
