@@ -4,9 +4,10 @@ Frontier segments are the explored free cells 4-adjacent to an unknown pocket of
 ``min_pocket_area``, grouped 8-connected, of at least ``min_frontier_cells``; long ones are split
 into pieces within ``segment_radius`` of their mean (as ApexNav/FUEL split them). The pieces are
 kept until an explored or obstacle cell changes (`TopDownMaps.geometry_version`); the frontier cells
-are then tested again only where the maps' change log says cells changed. Under ``max_candidates`` only the pieces nearest by
-path are scored: `FrontierPieces.bound` says where the path search may stop, and `nearest` picks
-them from its result. Crop cells unless said otherwise.
+are then tested again only where the maps' change log says cells changed, and a segment whose cells
+stay the same keeps its pieces. Under ``max_candidates`` only the pieces nearest by path are scored:
+`FrontierPieces.bound` says where the path search may stop, and `nearest` picks them from its
+result. Crop cells unless said otherwise.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from aecnav_cli.nav import _frontier_detect as FD
+from aecnav_cli.nav import _frontier_split as FS
 from aecnav_cli.nav import _frontier_kernels as FK
 from aecnav_cli.nav import _grid_kernels as GK
 from aecnav_cli.nav._explore_cache import changes_since
@@ -32,7 +34,8 @@ those pieces' other cells (within 2 x segment_radius of each other) are reached 
 def split_segment(cells: np.ndarray, max_radius_cells: float) -> list[np.ndarray]:
     """Split a frontier segment in halves across its principal axis until every piece's cells lie
     within ``max_radius_cells`` of the piece's mean (as ApexNav/FUEL split large frontiers), so a
-    long frontier offers several targets. cells: (K, 2) int -> list of (K_i, 2)."""
+    long frontier offers several targets. cells: (K, 2) int -> list of (K_i, 2). The reference that
+    the explorer's compiled `FS.split_pieces` reproduces (tests/nav_maps/test_incremental.py)."""
     out, todo = [], [cells]
     while todo:
         c = todo.pop()
@@ -97,7 +100,7 @@ class FrontierPieces:
         self._mark_next = 1
         self._memo = None  # ((geometry version, crop), pieces) of the last call
         self._front = None  # (maps, version, crop, (rows, cols) global, ring_ok): the frontier cells of the last detection
-        self._last_split = None  # (max_r, the arguments of FD.split_pieces that describe the last call's segments)
+        self._last_split = None  # (max_r, the arguments of FS.split_pieces that describe the last call's segments)
         self.detections = 0
         """Detections from scratch (the others were refreshed from the change log); tests count them."""
 
@@ -138,13 +141,13 @@ class FrontierPieces:
         return cells, offsets
 
     def _split(self, seg_cells: np.ndarray, seg_off: np.ndarray, whole: np.ndarray, origin: tuple[int, int], max_r: float):
-        """`FD.split_pieces` of the segments (crop cells), reusing the pieces of the last call's segments
+        """`FS.split_pieces` of the segments (crop cells), reusing the pieces of the last call's segments
         whose cells did not change (kept in global cells, for this ``max_r``)."""
         last = self._last_split
         if last is None or last[0] != max_r:
             e2, e1 = np.zeros((0, 2), np.int64), np.zeros(1, np.int64)
             last = (max_r, np.zeros(0, np.int64), np.zeros(0, np.int64), e2, e1, e2, e1, e1)
-        cells, offsets, seg_piece = FD.split_pieces(seg_cells, seg_off, whole, origin[0], origin[1], max_r, *last[1:])
+        cells, offsets, seg_piece = FS.split_pieces(seg_cells, seg_off, whole, origin[0], origin[1], max_r, *last[1:])
         g = np.asarray(origin, np.int64)
         keys = (seg_cells[seg_off[:-1], 0] + g[0] << 32) + seg_cells[seg_off[:-1], 1] + g[1]
         order = np.argsort(keys, kind="stable")

@@ -16,14 +16,15 @@ agent stands on is blacklisted (``blacklist_reached``); targets that never get c
 up (``patience_calls``); only the ``max_candidates`` frontiers nearest by path are scored, plus the
 one pursued, and the path search stops past them, so that the work stops growing with the number of
 frontiers (0 scores every frontier). The frontier pieces and that stop are `_explore_pieces`'s; the
-per-frontier work is compiled (`_frontier_detect`, `_frontier_kernels`); each viewpoint's rays are
-cast once and kept while nothing they read changed (`_gain_table`: viewpoints are counted back from
-the frontier end, ``viewpoint_anchor``, so that they stay put as the agent moves); the value map's
-spread and the end viewpoints' headings are kept where their cells did not change
-(`_explore_cache`); the pieces are kept until an explored or obstacle cell changes, and a long
-segment's split by its cells; and after a frame that changed no explored or obstacle cell from the
-same start cell, the frontiers, paths and viewpoints of the last call are reused whole (only S and
-the choice are recomputed).
+per-frontier work is compiled (`_frontier_detect`, `_frontier_split`, `_frontier_kernels`); each
+viewpoint's rays are cast once and kept while nothing they read changed (`_gain_table`: viewpoints
+are counted back from the frontier end, ``viewpoint_anchor``, so that they stay put as the agent
+moves); the value map's spread and the end viewpoints' headings are kept where their cells did not
+change (`_explore_cache`); the pieces are kept until an explored or obstacle cell changes, the
+frontier cells are then tested again only near the changed cells, and a long segment keeps its
+split while its cells stay the same; and after a frame that changed no explored or obstacle cell
+from the same start cell, the frontiers, paths and viewpoints of the last call are reused whole
+(only S and the choice are recomputed).
 All work is done on the bounding box of known cells."""
 
 from __future__ import annotations
