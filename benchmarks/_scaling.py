@@ -177,7 +177,7 @@ def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 16
     maps, agent = pocket_maps()
     explorer = Explorer(explore_cfg, maps.cfg)
     cold = []
-    for _ in range(5):  # cold: a fresh explorer on a changed map each time (the first is left out)
+    for _ in range(11):  # cold: a fresh explorer on a changed map each time (the first is left out)
         explorer.reset()
         maps.touch()
         a = now()
