@@ -31,25 +31,6 @@ BOUND_MARGIN_M = 2.0
 those pieces' other cells (within 2 x segment_radius of each other) are reached too."""
 
 
-def split_segment(cells: np.ndarray, max_radius_cells: float) -> list[np.ndarray]:
-    """Split a frontier segment in halves across its principal axis until every piece's cells lie
-    within ``max_radius_cells`` of the piece's mean (as ApexNav/FUEL split large frontiers), so a
-    long frontier offers several targets. cells: (K, 2) int -> list of (K_i, 2). The reference that
-    the explorer's compiled `FS.split_pieces` reproduces (tests/nav_maps/test_incremental.py)."""
-    out, todo = [], [cells]
-    while todo:
-        c = todo.pop()
-        mean = c.mean(axis=0)
-        d = c - mean
-        if len(c) < 4 or np.max(np.einsum("ij,ij->i", d, d)) <= max_radius_cells**2:
-            out.append(c)
-            continue
-        axis = np.linalg.eigh(d.T @ d)[1][:, -1]
-        side = d @ axis > 0
-        todo += [c[side], c[~side]]
-    return out
-
-
 def piece_distances_m(cells: np.ndarray, starts: np.ndarray, cell: np.ndarray, cell_size: float) -> np.ndarray:
     """(S,) metres from ``cell`` to the nearest cell of each piece; cells: (K, 2) int in the frame of
     ``cell``, starts: (S,) index of each piece's first cell. `Explorer._hysteresis` matches the
@@ -95,7 +76,7 @@ class FrontierPieces:
     def __init__(self, cfg: ExploreConfig, map_cfg: MapConfig):
         n = map_cfg.size_cells
         self.cfg, self.map_cfg = cfg, map_cfg
-        self._mark = np.zeros((n, n), np.int32)  # pocket flood ids (FD.frontier_segments)
+        self._mark = np.zeros((n, n), np.int32)  # pocket flood ids (FD.frontier_cells, FD.refresh_frontier_cells)
         self._index = np.full((n, n), -1, np.int32)  # frontier cell -> index scratch, kept all -1
         self._mark_next = 1
         self._memo = None  # ((geometry version, crop), pieces) of the last call
@@ -149,7 +130,7 @@ class FrontierPieces:
             last = (max_r, np.zeros(0, np.int64), np.zeros(0, np.int64), e2, e1, e2, e1, e1)
         cells, offsets, seg_piece = FS.split_pieces(seg_cells, seg_off, whole, origin[0], origin[1], max_r, *last[1:])
         g = np.asarray(origin, np.int64)
-        keys = (seg_cells[seg_off[:-1], 0] + g[0] << 32) + seg_cells[seg_off[:-1], 1] + g[1]
+        keys = FS.segment_keys(seg_cells, seg_off, origin[0], origin[1])
         order = np.argsort(keys, kind="stable")
         self._last_split = (max_r, keys[order], order, seg_cells + g, seg_off, cells + g, offsets, seg_piece)
         return cells, offsets

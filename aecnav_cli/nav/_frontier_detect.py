@@ -142,26 +142,12 @@ def frontier_cells(explored, cand_r, cand_c, min_pocket_cells, mark, mark_base):
 
 
 @nb.njit(cache=True, nogil=True)
-def frontier_segments(explored, cand_r, cand_c, min_pocket_cells, min_cells, mark, mark_base, index):
-    """Frontier cells grouped into 8-connected segments, as cv2 connected components would.
-
-    explored: (h, w) bool crop; cand_r, cand_c: (C,) the cells of `frontier_candidates`, of which
-    `frontier_cells` keeps the frontier cells; `group_segments` groups them (segments with fewer
-    than ``min_cells`` cells are dropped). mark, mark_base: as `frontier_cells`; index: (h, w) int32
-    scratch, all -1 (left so). Returns ``cells`` (K, 2) int64 grouped by segment (segments in cv2's
-    order, by their first 2 x 2 block; cells in raster order within each), ``offsets`` (S + 1,)
-    int64, and the next free mark.
-    """
-    fr, fc, next_mark = frontier_cells(explored, cand_r, cand_c, min_pocket_cells, mark, mark_base)
-    cells, offsets = group_segments(fr, fc, explored.shape[1], min_cells, index)
-    return cells, offsets, next_mark
-
-
-@nb.njit(cache=True, nogil=True)
 def group_segments(fr, fc, w, min_cells, index):
     """Frontier cells (raster order, crop of width w) grouped 8-connected by a union-find, numbered
     as cv2's block-based labelling numbers them; segments under ``min_cells`` cells are dropped.
-    index: (h, w) int32 scratch, all -1 (left so). Returns ``cells`` (K, 2) int64 and ``offsets``."""
+    index: (h, w) int32 scratch, all -1 (left so). Returns ``cells`` (K, 2) int64 grouped by segment
+    (segments in cv2's order, by their first 2 x 2 block; cells in raster order within each) and
+    ``offsets`` (S + 1,) int64."""
     n = len(fr)
     parent = np.arange(n)
     for i in range(n):
@@ -220,7 +206,7 @@ def group_segments(fr, fc, w, min_cells, index):
 @nb.njit(cache=True, nogil=True)
 def segments_within(cells, offsets, max_radius_cells):
     """(S,) bool: the segment needs no split (fewer than 4 cells, or every cell within
-    ``max_radius_cells`` of the segment's mean), the first test of `explore.split_segment`."""
+    ``max_radius_cells`` of the segment's mean), the first test of `_frontier_split.split_pieces`."""
     n_s = offsets.shape[0] - 1
     out = np.zeros(n_s, np.bool_)
     lim = max_radius_cells * max_radius_cells
@@ -305,8 +291,8 @@ def refresh_frontier_cells(explored, obstacles, prev_r, prev_c, boxes, min_pocke
 
     explored, obstacles: (h, w) bool crop; prev_r, prev_c: (F,) the frontier cells before (crop cells,
     raster order; the old crop lies within this one); boxes: (B, 4) int64 crop (r0, r1, c0, c1),
-    half-open, the changed boxes grown by one and clipped. mark, mark_base, index: as
-    `frontier_segments` (index is left all -1). Returns the frontier cells (rows, cols, raster order)
+    half-open, the changed boxes grown by one and clipped. mark, mark_base: as `frontier_cells`;
+    index: as `group_segments` (left all -1). Returns the frontier cells (rows, cols, raster order)
     and the next mark.
     """
     h, w = explored.shape
@@ -367,6 +353,7 @@ def refresh_frontier_cells(explored, obstacles, prev_r, prev_c, boxes, min_pocke
         if obstacles[r, c]:
             continue
         edge = r == 0 or r == h - 1 or c == 0 or c == w - 1
+        # the candidate rule of `frontier_candidates`, written out: a shared helper made that pass slower
         if not (edge or not explored[r - 1, c] or not explored[r + 1, c] or not explored[r, c - 1] or not explored[r, c + 1]):
             continue
         if _is_hit(explored, r, c, min_pocket_cells, mark, status, next_id, queue):

@@ -1,9 +1,9 @@
 """Compiled splitting of the explorer's long frontier segments into pieces (numba, cached on disk).
 
 A segment is halved across its principal axis until every piece lies within ``segment_radius`` of
-its mean (as ApexNav/FUEL split large frontiers), as `_explore_pieces.split_segment` does in numpy,
-to the bit (tests/nav_maps/test_incremental.py compares them); a segment whose cells are those of a
-segment of the last call takes its pieces.
+its mean (as ApexNav/FUEL split large frontiers), to the bit as the numpy reference in
+tests/nav_maps/grids.py splits it (tests/nav_maps/test_incremental.py compares them); a segment whose
+cells are those of a segment of the last call takes its pieces.
 """
 
 from __future__ import annotations
@@ -18,13 +18,12 @@ def split_pieces(cells, offsets, whole, origin_r, origin_c, max_r, prev_keys, pr
     """Every segment split in halves across its principal axis until each piece's cells lie within
     ``max_r`` of the piece's mean (as ApexNav/FUEL split large frontiers), so a long frontier offers
     several targets; segments with ``whole`` set stay as they are. The split is done in global cells
-    (crop + origin), so it does not depend on where the crop starts, and gives the pieces of
-    `_explore_pieces.split_segment` in its order (tests/nav_maps/test_incremental.py compares them).
+    (crop + origin), so it does not depend on where the crop starts.
     A segment whose cells are those of a segment of the last call takes that one's pieces.
 
     cells: (K, 2) int64 crop cells; offsets: (S + 1,) int64; whole: (S,) bool. The last call's
     segments, in global cells: prev_cells, prev_offsets; their pieces prev_pieces, prev_piece_off, and
-    segment i's pieces ``prev_seg_piece[i]:prev_seg_piece[i + 1]``; prev_keys: the sorted `segment_key`s
+    segment i's pieces ``prev_seg_piece[i]:prev_seg_piece[i + 1]``; prev_keys: the sorted `segment_keys`
     of its segments, prev_seg: the segment of each. Returns the pieces' cells (K, 2) int64 (crop
     cells), offsets, and each segment's first piece ((S + 1,) int64)."""
     n = cells.shape[0]
@@ -99,3 +98,13 @@ def split_pieces(cells, offsets, whole, origin_r, origin_c, max_r, prev_keys, pr
 def segment_key(r, c):
     """The key `split_pieces` finds a segment of the last call by: its first global cell."""
     return (np.int64(r) << 32) + np.int64(c)
+
+
+@nb.njit(cache=True, nogil=True)
+def segment_keys(cells, offsets, origin_r, origin_c):
+    """(S,) int64 `segment_key` of each segment (crop cells + origin)."""
+    n_s = offsets.shape[0] - 1
+    out = np.empty(n_s, np.int64)
+    for s in range(n_s):
+        out[s] = segment_key(cells[offsets[s], 0] + origin_r, cells[offsets[s], 1] + origin_c)
+    return out

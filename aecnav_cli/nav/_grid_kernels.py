@@ -228,9 +228,14 @@ def project_depth(depth, stride, fx, fy, cx, cy, R, t, floor_z, h_min, h_max, d_
 
 @nb.njit(cache=True, nogil=True)
 def fuse_value_box(value, confidence, new_conf, score, min_conf):
-    """`maps.fuse_value` in one compiled pass (float32 throughout, as numpy computes it: score and
-    min_conf are np.float32), returning the half-open window box (r0, r1, c0, c1) of the cells it
-    changed, all -1 when none."""
+    """VLFM's confidence-weighted fusion of one frame's score, in place; returns the half-open window
+    box (r0, r1, c0, c1) of the cells it changed, all -1 when none.
+
+    value, confidence: (h, w) float32 map windows; new_conf: (h, w) float32, this frame's confidence
+    (0 outside the visible cone); score, min_conf: np.float32 (float32 throughout, bit for bit the
+    numpy reference in tests/nav_maps/grids.py). New confidences below ``min_conf`` that are also
+    below the stored one are dropped; then value <- (c_old v_old + c_new s) / (c_old + c_new) and
+    confidence <- (c_old^2 + c_new^2) / (c_old + c_new)."""
     h, w = new_conf.shape
     br0, br1, bc0, bc1 = h, -1, w, -1
     for r in range(h):

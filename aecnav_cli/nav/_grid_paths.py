@@ -40,24 +40,30 @@ class PathField:
         d = self.dist[int(rc[0]), int(rc[1])]
         return float(d) / K.STRAIGHT_COST * cell_size if d >= 0 else float("inf")
 
+    def nearest_reached(self, rc: np.ndarray, radius_cells: int) -> np.ndarray | None:
+        """`nearest_true` of the reached cells (crop cells), reading only the square around ``rc``."""
+        h, w = self.dist.shape
+        r, c = int(rc[0]), int(rc[1])
+        r0, c0 = max(r - radius_cells, 0), max(c - radius_cells, 0)
+        square = self.dist[r0:min(r + radius_cells + 1, h), c0:min(c + radius_cells + 1, w)] >= 0
+        found = nearest_true(square, np.array([r - r0, c - c0]), radius_cells)
+        return None if found is None else found + (r0, c0)
+
     def path_to(self, rc: np.ndarray) -> np.ndarray:
         """(P, 2) int64 global cells from the start to crop cell rc."""
         return K.walk_back(self.parent, int(rc[0]), int(rc[1])).astype(np.int64) + self.origin
 
 
-def nearest_true(mask: np.ndarray, rc: np.ndarray, radius_cells: int, reached: bool = False) -> np.ndarray | None:
-    """The True cell of ``mask`` nearest to ``rc`` within a square of half-side radius_cells, or None.
-    reached: ``mask`` is a path field's distances, and the cells it reached (>= 0) count as True (read
-    in the square only)."""
+def nearest_true(mask: np.ndarray, rc: np.ndarray, radius_cells: int) -> np.ndarray | None:
+    """The True cell of ``mask`` nearest to ``rc`` within a square of half-side radius_cells, or None."""
     h, w = mask.shape
     r, c = int(rc[0]), int(rc[1])
-    if 0 <= r < h and 0 <= c < w and (mask[r, c] >= 0 if reached else mask[r, c]):
+    if 0 <= r < h and 0 <= c < w and mask[r, c]:
         return np.array([r, c])
     r0, r1, c0, c1 = max(r - radius_cells, 0), min(r + radius_cells + 1, h), max(c - radius_cells, 0), min(c + radius_cells + 1, w)
     if r0 >= r1 or c0 >= c1:
         return None
-    square = mask[r0:r1, c0:c1]
-    rr, cc = np.nonzero(square >= 0 if reached else square)
+    rr, cc = np.nonzero(mask[r0:r1, c0:c1])
     if rr.size == 0:
         return None
     d2 = (rr + r0 - r) ** 2 + (cc + c0 - c) ** 2

@@ -14,7 +14,7 @@ from collections import deque
 import numpy as np
 
 from aecnav_cli.kinds import Action
-from aecnav_cli.nav._grid_paths import nearest_true, paths_from
+from aecnav_cli.nav._grid_paths import paths_from
 from aecnav_cli.nav.explore import path_length_cells
 from aecnav_cli.nav.maps import TopDownMaps, disk_kernel
 from aecnav_cli.nav.params import ControlConfig, MapConfig
@@ -184,7 +184,7 @@ class Controller:
         if field is None:
             return None
         goal_rc = maps.world_to_cell(goal_xy) - field.origin
-        end = nearest_true(field.dist, goal_rc, int(math.ceil(GOAL_REACH_M / cs)), reached=True)
+        end = field.nearest_reached(goal_rc, int(math.ceil(GOAL_REACH_M / cs)))
         if end is None or np.hypot(*(end - goal_rc)) * cs > GOAL_REACH_M:
             return None
         return field, end

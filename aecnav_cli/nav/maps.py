@@ -59,26 +59,6 @@ def disk_kernel(radius_cells: float) -> np.ndarray:
     return ((yy * yy + xx * xx) <= radius_cells * radius_cells + 1e-9).astype(np.uint8)
 
 
-def fuse_value(value: np.ndarray, confidence: np.ndarray, new_conf: np.ndarray, score: float, min_conf: float) -> None:
-    """VLFM's confidence-weighted fusion of one frame's score, in place (`integrate` runs its compiled
-    twin, `_grid_kernels.fuse_value_box`, which tests/nav_maps/test_maps.py compares with it).
-
-    value, confidence: (h, w) float32 map windows; new_conf: (h, w) float32, this frame's confidence
-    (0 outside the visible cone). New confidences below ``min_conf`` that are also below the stored
-    one are dropped; then value <- (c_old v_old + c_new s) / (c_old + c_new) and
-    confidence <- (c_old^2 + c_new^2) / (c_old + c_new).
-    """
-    new = np.where((new_conf < min_conf) & (new_conf < confidence), np.float32(0), new_conf)
-    touched = new > 0
-    if not touched.any():
-        return
-    c_old = confidence[touched]
-    c_new = new[touched]
-    denom = c_old + c_new
-    value[touched] = (value[touched] * c_old + np.float32(score) * c_new) / denom
-    confidence[touched] = (c_old * c_old + c_new * c_new) / denom
-
-
 def _box_of(mask: np.ndarray, r0: int, c0: int) -> tuple:
     """The half-open global box (r0, r1, c0, c1) of a window's True cells (window origin r0, c0), () for none."""
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))

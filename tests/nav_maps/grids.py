@@ -65,3 +65,52 @@ def step(xy: np.ndarray, yaw: float, action: Action, forward_m: float = 0.25, tu
     if action == Action.MOVE_FORWARD:
         return xy + forward_m * np.array([math.cos(yaw), math.sin(yaw)]), yaw
     return xy, yaw
+
+
+# ---------------------------------------------------------------------------------------------
+# numpy references of compiled kernels (the tests compare the kernels with them)
+
+
+def split_segment(cells: np.ndarray, max_radius_cells: float) -> list[np.ndarray]:
+    """Split a frontier segment in halves across its principal axis until every piece's cells lie
+    within ``max_radius_cells`` of the piece's mean; cells: (K, 2) int -> list of (K_i, 2). The
+    numpy code `_frontier_split.split_pieces` replaced, to the bit."""
+    out, todo = [], [cells]
+    while todo:
+        c = todo.pop()
+        mean = c.mean(axis=0)
+        d = c - mean
+        if len(c) < 4 or np.max(np.einsum("ij,ij->i", d, d)) <= max_radius_cells**2:
+            out.append(c)
+            continue
+        axis = np.linalg.eigh(d.T @ d)[1][:, -1]
+        side = d @ axis > 0
+        todo += [c[side], c[~side]]
+    return out
+
+
+def split_compiled(cells: np.ndarray, max_radius_cells: float) -> list[np.ndarray]:
+    """The explorer's compiled split of one segment (`FrontierPieces._split`, nothing to reuse)."""
+    from aecnav_cli.nav import _frontier_detect as FD
+    from aecnav_cli.nav._explore_pieces import FrontierPieces
+    from aecnav_cli.nav.params import ExploreConfig
+
+    cells = np.asarray(cells, np.int64)
+    off = np.array([0, len(cells)], np.int64)
+    whole = FD.segments_within(cells, off, max_radius_cells)
+    got, offs = FrontierPieces(ExploreConfig(), MapConfig(size_cells=16))._split(cells, off, whole, (0, 0), float(max_radius_cells))
+    return [got[offs[i]:offs[i + 1]] for i in range(len(offs) - 1)]
+
+
+def fuse_value(value: np.ndarray, confidence: np.ndarray, new_conf: np.ndarray, score: float, min_conf: float) -> None:
+    """VLFM's confidence-weighted fusion in numpy, in place: the code `_grid_kernels.fuse_value_box`
+    replaced, to the bit."""
+    new = np.where((new_conf < min_conf) & (new_conf < confidence), np.float32(0), new_conf)
+    touched = new > 0
+    if not touched.any():
+        return
+    c_old = confidence[touched]
+    c_new = new[touched]
+    denom = c_old + c_new
+    value[touched] = (value[touched] * c_old + np.float32(score) * c_new) / denom
+    confidence[touched] = (c_old * c_old + c_new * c_new) / denom

@@ -214,15 +214,15 @@ def test_information_gain_rays_count_unknown_cells_and_stop_at_obstacles():
 
 
 def test_long_frontier_segments_are_split_into_pieces():
-    from aecnav_cli.nav._explore_pieces import split_segment
+    from .grids import split_compiled
 
     line = np.column_stack([np.full(100, 50), np.arange(100)])  # 5 m of frontier
-    pieces = split_segment(line, 20.0)  # pieces within 1 m of their mean
+    pieces = split_compiled(line, 20.0)  # pieces within 1 m of their mean
     assert len(pieces) >= 3
     assert sorted(map(tuple, np.concatenate(pieces))) == sorted(map(tuple, line))  # each cell once
     for p in pieces:
         assert np.max(np.hypot(*(p - p.mean(axis=0)).T)) <= 20.0
-    assert len(split_segment(line[:30], 20.0)) == 1
+    assert len(split_compiled(line[:30], 20.0)) == 1
 
 
 def test_a_target_the_agent_never_gets_closer_to_is_given_up():

@@ -48,7 +48,8 @@ def test_frontier_segments_match_the_connected_component_passes_they_replaced(se
     obst = (rng.random((n, n)) < 0.03) & expl
     mark, index = np.zeros((n, n), np.int32), np.full((n, n), -1, np.int32)
     min_pocket = float(rng.choice([0.0, 10.0, 40.0]))
-    cells, off, nxt = FD.frontier_segments(expl, *FD.frontier_candidates(expl, obst), min_pocket, 3, mark, 1, index)
+    fr, fc, nxt = FD.frontier_cells(expl, *FD.frontier_candidates(expl, obst), min_pocket, mark, 1)
+    cells, off = FD.group_segments(fr, fc, expl.shape[1], 3, index)
     got = [[tuple(x) for x in cells[off[i]:off[i + 1]].tolist()] for i in range(len(off) - 1)]
     assert got == reference_segments(expl, obst, min_pocket, 3)  # same segments, same order, same cell order
     assert (index == -1).all() and nxt >= 1
@@ -315,7 +316,7 @@ def test_an_end_heading_cut_by_the_crop_edge_is_read_again_once_the_crop_grows()
 
 
 def test_segments_are_split_as_the_numpy_reference_splits_them_wherever_the_crop_starts():
-    from aecnav_cli.nav._explore_pieces import split_segment
+    from .grids import split_segment
 
     rng = np.random.default_rng(0)
     segs = []

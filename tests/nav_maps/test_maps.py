@@ -10,7 +10,7 @@ from scipy.ndimage import distance_transform_edt
 
 from aecnav_cli.kinds import CameraIntrinsics
 from aecnav_cli.nav._grid_frames import pose_from_xy_yaw, render_depth
-from aecnav_cli.nav.maps import TopDownMaps, cell_to_world, fuse_value, world_to_cell
+from aecnav_cli.nav.maps import TopDownMaps, cell_to_world, world_to_cell
 from aecnav_cli.nav.params import MapConfig
 
 from .grids import CAMERA, box_room, mapped, spin_frames
@@ -92,11 +92,16 @@ def test_cells_around_the_start_are_navigable_from_the_first_frame():
 
 
 def test_value_fusion_by_hand_computed_numbers():
+    from aecnav_cli.nav._grid_kernels import fuse_value_box
+
+    def fuse(value, conf, new, score, min_conf):
+        fuse_value_box(value, conf, new, np.float32(score), np.float32(min_conf))
+
     value = np.zeros((1, 3), np.float32)
     conf = np.zeros((1, 3), np.float32)
-    fuse_value(value, conf, np.array([[1.0, 0.25, 0.3]], np.float32), 0.5, 0.35)
+    fuse(value, conf, np.array([[1.0, 0.25, 0.3]], np.float32), 0.5, 0.35)
     assert np.allclose(value, 0.5) and np.allclose(conf, [[1.0, 0.25, 0.3]])
-    fuse_value(value, conf, np.array([[0.5, 0.3, 0.2]], np.float32), 1.0, 0.35)
+    fuse(value, conf, np.array([[0.5, 0.3, 0.2]], np.float32), 1.0, 0.35)
     # cell 0: (0.5 * 1 + 1 * 0.5) / 1.5, (1 + 0.25) / 1.5
     # cell 1: 0.3 < 0.35 but above the stored 0.25, kept: (0.5 * 0.25 + 0.3) / 0.55, (0.0625 + 0.09) / 0.55
     # cell 2: 0.2 < 0.35 and below the stored 0.3: dropped
@@ -106,6 +111,8 @@ def test_value_fusion_by_hand_computed_numbers():
 
 def test_the_compiled_value_fusion_equals_the_numpy_one_to_the_bit_and_boxes_what_it_changed():
     from aecnav_cli.nav._grid_kernels import fuse_value_box
+
+    from .grids import fuse_value
 
     rng = np.random.default_rng(0)
     for trial in range(20):
