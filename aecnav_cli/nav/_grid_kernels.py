@@ -84,6 +84,10 @@ def shortest_paths_bounded(passable, start_r, start_c, labels, need, must, margi
 
 @nb.njit(cache=True, nogil=True)
 def _dial(passable, start_r, start_c, labels, need, must, margin):
+    """Dial's buckets, FIFO within each: cells are settled, and their neighbours relaxed, in the order the
+    buckets received them. An interior cell's eight neighbours are written out in the fixed order up,
+    down, left, right, then the diagonals (-1, -1), (-1, +1), (+1, -1), (+1, +1); cells on the grid's
+    edge take the same order with bounds checks. The order decides which parent a tie keeps."""
     h, w = passable.shape
     p = np.ascontiguousarray(passable).reshape(-1)
     dist = np.full(h * w, -1, np.int32)
@@ -99,8 +103,7 @@ def _dial(passable, start_r, start_c, labels, need, must, margin):
     counts = np.zeros(nb_buckets, np.int64)
     dr8 = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
     dc8 = np.array([0, 0, -1, 1, -1, 1, -1, 1])
-    off8 = dr8 * w + dc8
-    cost8 = np.array([STRAIGHT_COST] * 4 + [DIAGONAL_COST] * 4)
+    inv_w = 1.0 / w
     s0 = start_r * w + start_c
     dist[s0] = 0
     buckets[0, 0] = s0
@@ -111,6 +114,8 @@ def _dial(passable, start_r, start_c, labels, need, must, margin):
         if stop_at >= 0 and d > stop_at:
             break
         b = d % nb_buckets
+        d_s, d_d = np.int32(d + STRAIGHT_COST), np.int32(d + DIAGONAL_COST)
+        b_s, b_d = (d + STRAIGHT_COST) % nb_buckets, (d + DIAGONAL_COST) % nb_buckets
         i = 0
         while i < counts[b]:
             idx = buckets[b, i]
@@ -127,31 +132,85 @@ def _dial(passable, start_r, start_c, labels, need, must, margin):
                         must_found = True
                     if found >= need and must_found:
                         stop_at = d + margin
-            r = idx // w
+            r = int(idx * inv_w)  # idx // w without an integer division, corrected to the exact quotient
+            if r * w > idx:
+                r -= 1
+            elif (r + 1) * w <= idx:
+                r += 1
             c = idx - r * w
-            interior = r > 0 and r < h - 1 and c > 0 and c < w - 1
+            if r > 0 and r < h - 1 and c > 0 and c < w - 1:
+                # the eight relaxations written out: a loop over k with a switch took 9 % longer, and a helper
+                # taking the arrays costs numba a reference count per call (the search ran 3x slower)
+                up, down, left, right = p[idx - w], p[idx + w], p[idx - 1], p[idx + 1]
+                if up:
+                    n = idx - w
+                    if np.uint32(dist[n]) > np.uint32(d_s):  # -1 (unreached) reads as the largest
+                        dist[n], parent[n] = d_s, idx
+                        buckets[b_s, counts[b_s]] = n
+                        counts[b_s] += 1
+                        pending += 1
+                if down:
+                    n = idx + w
+                    if np.uint32(dist[n]) > np.uint32(d_s):
+                        dist[n], parent[n] = d_s, idx
+                        buckets[b_s, counts[b_s]] = n
+                        counts[b_s] += 1
+                        pending += 1
+                if left:
+                    n = idx - 1
+                    if np.uint32(dist[n]) > np.uint32(d_s):
+                        dist[n], parent[n] = d_s, idx
+                        buckets[b_s, counts[b_s]] = n
+                        counts[b_s] += 1
+                        pending += 1
+                if right:
+                    n = idx + 1
+                    if np.uint32(dist[n]) > np.uint32(d_s):
+                        dist[n], parent[n] = d_s, idx
+                        buckets[b_s, counts[b_s]] = n
+                        counts[b_s] += 1
+                        pending += 1
+                if up and left and p[idx - w - 1]:
+                    n = idx - w - 1
+                    if np.uint32(dist[n]) > np.uint32(d_d):
+                        dist[n], parent[n] = d_d, idx
+                        buckets[b_d, counts[b_d]] = n
+                        counts[b_d] += 1
+                        pending += 1
+                if up and right and p[idx - w + 1]:
+                    n = idx - w + 1
+                    if np.uint32(dist[n]) > np.uint32(d_d):
+                        dist[n], parent[n] = d_d, idx
+                        buckets[b_d, counts[b_d]] = n
+                        counts[b_d] += 1
+                        pending += 1
+                if down and left and p[idx + w - 1]:
+                    n = idx + w - 1
+                    if np.uint32(dist[n]) > np.uint32(d_d):
+                        dist[n], parent[n] = d_d, idx
+                        buckets[b_d, counts[b_d]] = n
+                        counts[b_d] += 1
+                        pending += 1
+                if down and right and p[idx + w + 1]:
+                    n = idx + w + 1
+                    if np.uint32(dist[n]) > np.uint32(d_d):
+                        dist[n], parent[n] = d_d, idx
+                        buckets[b_d, counts[b_d]] = n
+                        counts[b_d] += 1
+                        pending += 1
+                continue
             for k in range(8):
-                if interior:
-                    n = idx + off8[k]
-                    if not p[n]:
-                        continue
-                    if k >= 4 and not (p[idx + dc8[k]] and p[idx + dr8[k] * w]):
-                        continue
-                else:
-                    nr = r + dr8[k]
-                    nc = c + dc8[k]
-                    if nr < 0 or nr >= h or nc < 0 or nc >= w:
-                        continue
-                    n = nr * w + nc
-                    if not p[n]:
-                        continue
-                    if k >= 4 and not (p[r * w + nc] and p[nr * w + c]):
-                        continue
-                nd = d + cost8[k]
-                if dist[n] == -1 or nd < dist[n]:
+                nr = r + dr8[k]
+                nc = c + dc8[k]
+                if nr < 0 or nr >= h or nc < 0 or nc >= w:
+                    continue
+                n = nr * w + nc
+                if not p[n] or (k >= 4 and not (p[r * w + nc] and p[nr * w + c])):  # no corner cutting
+                    continue
+                nd, nbk = (d_s, b_s) if k < 4 else (d_d, b_d)
+                if np.uint32(dist[n]) > np.uint32(nd):
                     dist[n] = nd
                     parent[n] = idx
-                    nbk = nd % nb_buckets
                     buckets[nbk, counts[nbk]] = n
                     counts[nbk] += 1
                     pending += 1

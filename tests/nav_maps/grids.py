@@ -114,3 +114,36 @@ def fuse_value(value: np.ndarray, confidence: np.ndarray, new_conf: np.ndarray, 
     denom = c_old + c_new
     value[touched] = (value[touched] * c_old + np.float32(score) * c_new) / denom
     confidence[touched] = (c_old * c_old + c_new * c_new) / denom
+
+
+def dial_reference(passable: np.ndarray, start_r: int, start_c: int) -> tuple[np.ndarray, np.ndarray]:
+    """`_grid_kernels.shortest_paths` in plain Python: Dial's buckets, FIFO within each, neighbours in the
+    order up, down, left, right, (-1, -1), (-1, +1), (+1, -1), (+1, +1). The order decides which parent a
+    tie keeps, so the compiled search must follow it to give the same parents."""
+    from aecnav_cli.nav._grid_kernels import DIAGONAL_COST, STRAIGHT_COST
+
+    h, w = passable.shape
+    dist = np.full((h, w), -1, np.int32)
+    parent = np.full((h, w), -1, np.int32)
+    if not passable[start_r, start_c]:
+        return dist, parent
+    steps = [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)]
+    buckets: dict[int, list[tuple[int, int]]] = {0: [(start_r, start_c)]}
+    dist[start_r, start_c] = 0
+    d = 0
+    while any(buckets.values()):
+        for r, c in buckets.pop(d, []):
+            if dist[r, c] != d:
+                continue
+            for k, (dr, dc) in enumerate(steps):
+                nr, nc = r + dr, c + dc
+                if not (0 <= nr < h and 0 <= nc < w) or not passable[nr, nc]:
+                    continue
+                if k >= 4 and not (passable[r, nc] and passable[nr, c]):
+                    continue
+                nd = d + (STRAIGHT_COST if k < 4 else DIAGONAL_COST)
+                if dist[nr, nc] == -1 or nd < dist[nr, nc]:
+                    dist[nr, nc], parent[nr, nc] = nd, r * w + c
+                    buckets.setdefault(nd, []).append((nr, nc))
+        d += 1
+    return dist, parent

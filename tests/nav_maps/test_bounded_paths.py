@@ -12,7 +12,7 @@ from aecnav_cli.nav.control import Controller
 from aecnav_cli.nav.explore import Explorer
 from aecnav_cli.nav.params import ControlConfig, ExploreConfig
 
-from .grids import hand_maps
+from .grids import dial_reference, hand_maps
 
 
 def _grid(seed: int, n: int = 90) -> np.ndarray:
@@ -52,6 +52,20 @@ def test_the_bounded_search_is_the_whole_search_up_to_where_it_stops(seed):
     # more labels needed than can be reached: the whole search
     d3, p3 = K.shortest_paths_bounded(passable, n // 2, n // 2, labels, 31, -1, margin)
     assert np.array_equal(d3, full_d) and np.array_equal(p3, full_p)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_the_search_settles_cells_in_the_reference_order_to_the_same_parents(seed):
+    # open floors tie often (a straight and a diagonal route of the same cost); the start and the walls
+    # also touch the grid's edge, where the search takes its bounds-checked branch
+    rng = np.random.default_rng(seed)
+    h, w = rng.integers(12, 40, 2)
+    passable = rng.random((h, w)) > (0.05 + 0.1 * (seed % 2))
+    for r, c in ((0, 0), (h - 1, int(rng.integers(w))), (int(rng.integers(h)), int(rng.integers(w)))):
+        passable[r, c] = True
+        d, p = K.shortest_paths(passable, r, c)
+        ref_d, ref_p = dial_reference(passable, r, c)
+        assert np.array_equal(d, ref_d) and np.array_equal(p, ref_p)
 
 
 def _long_hall():
