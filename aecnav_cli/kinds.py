@@ -15,7 +15,7 @@ import abc
 import enum
 import math
 from dataclasses import dataclass, field
-from typing import Any, Union
+from typing import Any, Callable, Union
 
 import numpy as np
 
@@ -100,6 +100,31 @@ class Observation:
         """Heading of the optical axis on the floor plane, radians, counter-clockwise from world x."""
         forward = self.pose_world_from_cam[:3, 2]
         return math.atan2(forward[1], forward[0])
+
+
+class DeferredObservation(Observation):
+    """An `Observation` whose ``rgb`` is made on its first read, by ``rgb_source()``, then kept.
+
+    For a world that renders colour only when something looks at it: the embedded world's runs with
+    oracle perception never read RGB, and its shading is a third of a frame's cost. Everything else is
+    an `Observation`'s; assigning ``rgb`` replaces the source.
+    """
+
+    def __init__(self, rgb_source: Callable[[], np.ndarray], depth_m: np.ndarray, camera: CameraIntrinsics,
+                 pose_world_from_cam: np.ndarray, stamp_s: float = 0.0, truth: Truth | None = None):
+        self._rgb_source, self._rgb = rgb_source, None
+        super().__init__(None, depth_m, camera, pose_world_from_cam, stamp_s, truth)
+
+    @property
+    def rgb(self) -> np.ndarray:
+        if self._rgb is None:
+            self._rgb, self._rgb_source = self._rgb_source(), None
+        return self._rgb
+
+    @rgb.setter
+    def rgb(self, value: np.ndarray | None) -> None:
+        if value is not None:  # the dataclass __init__ assigns None: the source stays
+            self._rgb, self._rgb_source = value, None
 
 
 class Action(enum.IntEnum):

@@ -25,7 +25,7 @@ import struct
 import time
 
 LRU_FRAMES = (1, 2, 4, 8, 16, 32, 64, 256)
-"""Capacities (frames) at which the logged poses are replayed through an LRU (a 640 x 480 frame is 4 MB)."""
+"""Capacities (frames) at which the logged poses are replayed through an LRU (a 640 x 480 frame is 5.5 MB in the cache)."""
 
 def _rounded(key: tuple) -> tuple:
     """(scene, x mm, y mm, yaw 1e-6 rad) of a cache key: the pose, rounded."""

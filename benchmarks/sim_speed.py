@@ -4,9 +4,11 @@
                                    [--frame-cache-mb MB] [--against REF]
 
 Runs a fixed action sequence (forward, forward, left, forward, right, ...) through ``--scenes``
-houses of the default episode set and times each ``world.act``; ``--threads 1`` pins open3d's ray
-casting to one core (the target: 100 steps/s at 640x480 on one core). Also times the oracle
-encoder and detector on the same frames, and the generation of the default 100-episode set.
+houses of the default episode set and times each ``world.act`` with the read of its ``obs.rgb``
+(the world shades the colour on that read; a step whose colour nobody reads, as with oracle
+perception, is reported too); ``--threads 1`` pins open3d's ray casting to one core (the target:
+100 steps/s at 640x480 on one core). Also times the oracle encoder and detector on the same frames,
+and the generation of the default 100-episode set.
 The world's frame cache is off (``--frame-cache-mb 0``) unless asked for: this measures rendering,
 and the fixed sequence, which repeats a pose whenever a move is blocked, would time cache hits
 instead (``benchmarks/frame_cache.py`` measures the hit rate on real episodes). Step times are wall clock and, in
@@ -123,7 +125,7 @@ def main() -> None:
                Action.MOVE_FORWARD, Action.TURN_LEFT, Action.TURN_LEFT]
     from aecnav_cli.datasets.frames import level_camera_pose
 
-    step_ms, step_cpu_ms, cast_ms, enc_ms, det_ms, poses = [], [], [], [], [], []
+    step_ms, step_cpu_ms, cast_ms, colour_ms, enc_ms, det_ms, poses = [], [], [], [], [], [], []
     for e in episodes:
         obs = world.reset(e, 0)
         enc.reset(e.object_category, [], 0)
@@ -131,8 +133,11 @@ def main() -> None:
         for k in range(args.steps):
             c0, t, tc = cast_total[0], time.perf_counter(), time.process_time()
             obs = world.act(pattern[k % len(pattern)])
+            t1 = time.perf_counter()
+            obs.rgb  # the whole frame: the world shades the colour when it is first read
             step_ms.append((time.perf_counter() - t) * 1e3)
             step_cpu_ms.append((time.process_time() - tc) * 1e3)
+            colour_ms.append((time.perf_counter() - t1) * 1e3)
             cast_ms.append(cast_total[0] - c0)
             if args.against:
                 x, y, yaw = world.agent_pose_house()
@@ -146,6 +151,7 @@ def main() -> None:
     step = float(np.median(step_ms))
     step_cpu = float(np.median(step_cpu_ms))
     cast = float(np.median(cast_ms))
+    bare = float(np.median(np.subtract(step_ms, colour_ms)))
     fc = world.frame_cache
     result = {
         "benchmark": "sim_speed", "width": args.width, "height": args.height, "threads": args.threads, "adaptive_rays": not args.full_rays,
@@ -153,6 +159,7 @@ def main() -> None:
         "step_cpu_ms_median": round(step_cpu, 2), "steps_per_cpu_s": round(1e3 / step_cpu, 1),
         "frame_cache_mb": settings.frame_cache_mb, "frame_cache_hit_rate": round(fc.hit_rate, 4),
         "raycast_ms_median": round(cast, 2), "raycast_share": round(cast / step, 3),
+        "colour_ms_median": round(float(np.median(colour_ms)), 2), "step_without_colour_ms_median": round(bare, 2),
         "oracle_encoder_ms_median": round(float(np.median(enc_ms)), 2), "oracle_detector_ms_median": round(float(np.median(det_ms)), 2),
         "episode_set_generation_s": round(gen_s, 2), "episode_set_size": n_eps,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cpus", "load_avg_1min": round(os.getloadavg()[0], 2),
@@ -161,7 +168,8 @@ def main() -> None:
           f"{args.threads or 'all'} ray-casting thread(s)")
     print(f"CPU time: {step_cpu:.1f} ms/step median -> {1e3 / step_cpu:.1f} steps per CPU second; "
           f"frame cache ({settings.frame_cache_mb:g} MB) hit rate {100 * fc.hit_rate:.1f} %")
-    print(f"ray casting: {cast:.1f} ms median ({100 * cast / step:.0f} % of a step)")
+    print(f"ray casting: {cast:.1f} ms median ({100 * cast / step:.0f} % of a step); colour shading {result['colour_ms_median']} ms")
+    print(f"a step whose colour nobody reads (oracle perception): {bare:.1f} ms median -> {1e3 / bare:.1f} steps/s")
     print(f"oracle encoder {result['oracle_encoder_ms_median']} ms, detector {result['oracle_detector_ms_median']} ms per frame")
     print(f"default episode set ({n_eps} episodes, {ProceduralSettings().num_scenes} houses) generated in {gen_s:.1f} s")
     if args.against:

@@ -37,7 +37,7 @@ from aecnav_cli.errors import AecnavError
 from aecnav_cli.kinds import EpisodeSpec
 
 GRID_CACHE_FRAMES = 256
-"""Frames a grid worker's world caches (1 GB at 640 x 480, 13 bytes a pixel): an episode's frames,
+"""Frames a grid worker's world caches (1.4 GB at 640 x 480, 18 bytes a pixel): an episode's frames,
 of every variant, for the variants after the first. A world whose cache is off (``frame_cache_mb``
 0) keeps it off."""
 
@@ -94,7 +94,8 @@ class GridRunner:
             world = self._shared["world"]
             cache, camera = getattr(world, "frame_cache", None), getattr(world, "camera", None)
             if cache is not None and camera is not None and getattr(cache, "budget_bytes", 0) > 0:  # 0: the user turned it off
-                frame = 13 * camera.width * camera.height  # rgb 3, depth 4, instance 4 and room 2 bytes a pixel
+                # depth 4, instance 4 and room 2 bytes a pixel, and the hits (8) its colour is shaded from when read
+                frame = 18 * camera.width * camera.height
                 cache.budget_bytes = max(cache.budget_bytes, int(cache_frames) * frame)
             for v in range(len(self.cfgs)):  # every variant's agent builds: a bad one fails the start, not its episodes
                 self._runner(v).close()

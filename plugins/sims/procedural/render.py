@@ -1,4 +1,5 @@
-"""The camera: open3d RaycastingScene over a house mesh, shaded and textured in one numba pass.
+"""The camera: open3d RaycastingScene over a house mesh; depth, instances and rooms in one numba pass, the
+colour (shaded and textured) in another, run when the frame's RGB is first read (`DeferredRgb`).
 
 Ray directions are ``R @ K^-1 [u, v, 1]`` with the pixel centre of column u at image x = u (the
 convention of ``CameraIntrinsics``: cx = (W - 1) / 2), so every direction has camera-z component 1
@@ -67,18 +68,41 @@ def _texture(tex, a, b, hz):
 
 
 @njit(cache=True, fastmath=True)
-def shade_kernel(t_hit, prim, tri_normals, dirs_cam, R, origin, tri_color, tri_tex, tri_inst, room_grid, dmin, dmax,
-                 rgb_out, depth_out, inst_out, room_out):
-    """One pass over N rays: RGB (N, 3) uint8, depth (N,) float32, instance (N,) int32, room (N,) int16.
+def geometry_kernel(t_hit, prim, dirs_cam, R, origin, tri_inst, room_grid, dmin, dmax, depth_out, inst_out, room_out):
+    """One pass over N rays: depth (N,) float32, instance (N,) int32, room (N,) int16.
 
-    t_hit (N,) float32 and prim (N,) uint32 per ray; tri_normals (T, 3) float32 unit normal per triangle;
-    dirs_cam (N, 3), R (3, 3) and origin (3,) float32: each ray's direction is formed here as make_rays forms
-    it (the same float32 expression, so the same bits), so no (N, 6) ray array has to be written and read.
+    t_hit (N,) float32 and prim (N,) uint32 per ray; dirs_cam (N, 3), R (3, 3) and origin (3,) float32:
+    each ray's direction is formed here as make_rays forms it (the same float32 expression, so the same
+    bits), so no (N, 6) ray array has to be written and read. The colour is `color_kernel`'s, a pass of
+    its own, so that a frame nobody looks at in colour is not shaded.
+    """
+    rows, cols = room_grid.shape
+    for i in range(t_hit.shape[0]):
+        t = t_hit[i]
+        p = prim[i]
+        if p == 0xFFFFFFFF or not np.isfinite(t):
+            depth_out[i] = 0.0
+            inst_out[i] = 0
+            room_out[i] = -1
+            continue
+        x, y, z = dirs_cam[i, 0], dirs_cam[i, 1], dirs_cam[i, 2]
+        hx = origin[0] + t * (R[0, 0] * x + R[0, 1] * y + R[0, 2] * z)
+        hy = origin[1] + t * (R[1, 0] * x + R[1, 1] * y + R[1, 2] * z)
+        depth_out[i] = 0.0 if t < dmin else (dmax if t > dmax else t)
+        inst_out[i] = tri_inst[p]
+        r, c = int(np.floor(hy)), int(np.floor(hx))
+        room_out[i] = room_grid[r, c] if (r >= 0 and c >= 0 and r < rows and c < cols) else -1
+
+
+@njit(cache=True, fastmath=True)
+def color_kernel(t_hit, prim, tri_normals, dirs_cam, R, origin, tri_color, tri_tex, rgb_out):
+    """One pass over N rays: RGB (N, 3) uint8, shaded and textured; the arguments as `geometry_kernel`'s.
+
+    tri_normals (T, 3) float32: the unit normal of each triangle, as the ray caster reported it.
     """
     lx, ly, lz = 0.35, 0.25, 0.9
     ln = np.sqrt(lx * lx + ly * ly + lz * lz)
     lx, ly, lz = lx / ln, ly / ln, lz / ln
-    rows, cols = room_grid.shape
     # lattice cells hashed last; "none yet" is a coordinate no lattice reaches (not nan: fastmath lets the
     # compiler assume no value is nan, so a nan sentinel might never compare unequal)
     pia = pib = pja = pjb = 1e300
@@ -90,15 +114,11 @@ def shade_kernel(t_hit, prim, tri_normals, dirs_cam, R, origin, tri_color, tri_t
             rgb_out[i, 0] = 0
             rgb_out[i, 1] = 0
             rgb_out[i, 2] = 0
-            depth_out[i] = 0.0
-            inst_out[i] = 0
-            room_out[i] = -1
             continue
         x, y, z = dirs_cam[i, 0], dirs_cam[i, 1], dirs_cam[i, 2]
         hx = origin[0] + t * (R[0, 0] * x + R[0, 1] * y + R[0, 2] * z)
         hy = origin[1] + t * (R[1, 0] * x + R[1, 1] * y + R[1, 2] * z)
         hz = origin[2] + t * (R[2, 0] * x + R[2, 1] * y + R[2, 2] * z)
-        depth_out[i] = 0.0 if t < dmin else (dmax if t > dmax else t)
         nx, ny, nz = tri_normals[p, 0], tri_normals[p, 1], tri_normals[p, 2]
         anx, any_, anz = abs(nx), abs(ny), abs(nz)
         if anz >= anx and anz >= any_:
@@ -132,9 +152,6 @@ def shade_kernel(t_hit, prim, tri_normals, dirs_cam, R, origin, tri_color, tri_t
         for ch in range(3):
             v = tri_color[p, ch] * f * light * 255.0
             rgb_out[i, ch] = 255 if v > 255.0 else (0 if v < 0.0 else np.uint8(v))
-        inst_out[i] = tri_inst[p]
-        r, c = int(np.floor(hy)), int(np.floor(hx))
-        room_out[i] = room_grid[r, c] if (r >= 0 and c >= 0 and r < rows and c < cols) else -1
 
 
 @njit(cache=True, fastmath=True)
@@ -164,27 +181,24 @@ class Renderer:
         """(H * W, 3) float32 camera-frame directions; (re)builds every per-resolution buffer on a new camera.
 
         The buffers live as long as the resolution does, so a frame allocates little beyond what it
-        returns: the coarse directions and rays of the adaptive scheme and its (N,) hit arrays (t,
-        primitive), or the full (N, 6) rays when every pixel is cast.
+        returns and its (N,) hit arrays (t, primitive; a deferred colour keeps them): the coarse
+        directions and rays of the adaptive scheme, or the full (N, 6) rays when every pixel is cast.
         """
         if self._camera != camera:
             u, v = np.meshgrid(np.arange(camera.width, dtype=np.float64), np.arange(camera.height, dtype=np.float64))
             d = np.stack([(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, np.ones_like(u)], -1)
             self._dirs_cam = d.reshape(-1, 3).astype(np.float32)
-            n = len(self._dirs_cam)
             self._rays = None  # (N, 6), built on the first render that casts every pixel
             self._coarse = coarse_index(camera.height, camera.width)
             self._dirs_coarse = np.ascontiguousarray(self._dirs_cam[self._coarse])
             self._rays_coarse = np.empty((len(self._coarse), 6), np.float32)
-            self._t, self._prim = np.empty(n, np.float32), np.empty(n, np.uint32)
             self._camera = camera
         return self._dirs_cam
 
     def release_buffers(self) -> None:
-        """Free the per-resolution buffers (about 17 MB at 640 x 480); the next render rebuilds them."""
+        """Free the per-resolution buffers (up to 15 MB at 640 x 480); the next render rebuilds them."""
         self._camera = None
         self._dirs_cam = self._rays = self._coarse = self._dirs_coarse = self._rays_coarse = None
-        self._t = self._prim = None
 
     def cast(self, rays: np.ndarray) -> dict[str, np.ndarray]:
         """Cast (N, 6) float32 rays (origin, direction); returns t_hit, primitive_ids, primitive_normals as numpy."""
@@ -210,7 +224,7 @@ class Renderer:
         """
         make_rays(self._dirs_coarse, R, origin, self._rays_coarse)
         lo = self.cast(self._rays_coarse)
-        t, prim = self._t, self._prim
+        t, prim = np.empty(h * w, np.float32), np.empty(h * w, np.uint32)  # fresh: a deferred colour keeps them
         need = upsample(lo["t_hit"], lo["primitive_ids"], h, w, t, prim)
         if len(need):
             rays_fine = np.empty((len(need), 6), np.float32)
@@ -223,6 +237,11 @@ class Renderer:
     def render(self, camera: CameraIntrinsics, pose_house_from_cam: np.ndarray) -> dict[str, np.ndarray]:
         """rgb (H, W, 3) uint8, depth_m (H, W) float32 (planar z; < depth_min -> 0, > depth_max -> depth_max),
         instance_ids (H, W) int32 (0 = structure), room_ids (H, W) int16 (-1 = none)."""
+        frame = self.render_deferred(camera, pose_house_from_cam)
+        return {**frame, "rgb": frame["rgb"].array()}
+
+    def render_deferred(self, camera: CameraIntrinsics, pose_house_from_cam: np.ndarray) -> dict:
+        """`render`'s frame with its colour not shaded yet: ``rgb`` is a `DeferredRgb` (``.array()`` shades it)."""
         dirs = self._rays_cam(camera)
         R = np.ascontiguousarray(pose_house_from_cam[:3, :3], np.float32)
         origin = np.ascontiguousarray(pose_house_from_cam[:3, 3], np.float32)
@@ -234,10 +253,48 @@ class Renderer:
                 self._rays = np.empty((n, 6), np.float32)
             make_rays(dirs, R, origin, self._rays)
             hit = self.cast(self._rays)
-        rgb, depth = np.empty((n, 3), np.uint8), np.empty(n, np.float32)
-        inst, room = np.empty(n, np.int32), np.empty(n, np.int16)
-        shade_kernel(hit["t_hit"], hit["primitive_ids"], self._tri_normals, dirs, R, origin, self.mesh.tri_color, self.mesh.tri_tex,
-                     self.mesh.tri_instance, self.room_grid, np.float32(camera.depth_min_m), np.float32(camera.depth_max_m),
-                     rgb, depth, inst, room)
-        return {"rgb": rgb.reshape(h, w, 3), "depth_m": depth.reshape(h, w), "instance_ids": inst.reshape(h, w),
-                "room_ids": room.reshape(h, w)}
+        t, prim = hit["t_hit"], hit["primitive_ids"]
+        depth, inst, room = np.empty(n, np.float32), np.empty(n, np.int32), np.empty(n, np.int16)
+        geometry_kernel(t, prim, dirs, R, origin, self.mesh.tri_instance, self.room_grid, np.float32(camera.depth_min_m),
+                        np.float32(camera.depth_max_m), depth, inst, room)
+        return {"rgb": DeferredRgb(self, t, prim, dirs, R, origin, (h, w)), "depth_m": depth.reshape(h, w),
+                "instance_ids": inst.reshape(h, w), "room_ids": room.reshape(h, w)}
+
+
+class DeferredRgb:
+    """The colour of one rendered frame, shaded on its first read (`array`) from the frame's hits.
+
+    The shading reads the hits (planar depth and triangle per pixel), the camera rays and pose, and
+    the renderer's per-triangle tables: colours and textures never change, and a triangle's normal is
+    the same bits each time the ray caster reports it, so the image is the one an immediate shading
+    would have made. ``nbytes`` and ``copy`` are what `FrameCache` asks of a frame's values; a copy
+    shares the hits (nothing writes them) and copies an image already shaded.
+    """
+
+    __slots__ = ("_renderer", "_hits", "_rgb", "shape")
+
+    def __init__(self, renderer: Renderer, t: np.ndarray, prim: np.ndarray, dirs: np.ndarray, R: np.ndarray, origin: np.ndarray,
+                 size: tuple[int, int]):
+        self._renderer, self._hits, self._rgb = renderer, (t, prim, dirs, R, origin), None
+        self.shape = (*size, 3)
+
+    def array(self) -> np.ndarray:
+        """(H, W, 3) uint8, shaded now if it was not yet (then the hits are let go)."""
+        if self._rgb is None:
+            t, prim, dirs, R, origin = self._hits
+            r = self._renderer
+            rgb = np.empty((len(t), 3), np.uint8)
+            color_kernel(t, prim, r._tri_normals, dirs, R, origin, r.mesh.tri_color, r.mesh.tri_tex, rgb)
+            self._rgb, self._hits = rgb.reshape(self.shape), None
+        return self._rgb
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held: the image once shaded, else the hits (8 a pixel: depth and triangle)."""
+        return self._rgb.nbytes if self._rgb is not None else self._hits[0].nbytes + self._hits[1].nbytes
+
+    def copy(self) -> "DeferredRgb":
+        out = DeferredRgb.__new__(DeferredRgb)
+        out._renderer, out._hits, out.shape = self._renderer, self._hits, self.shape
+        out._rgb = None if self._rgb is None else self._rgb.copy()
+        return out

@@ -85,8 +85,9 @@ class ProceduralSettings(BaseModel):
         "exact except for features under 2 px); False casts every pixel"
     )
     frame_cache_mb: float = Field(
-        64.0, ge=0.0, le=4096.0, description="memory for an LRU of rendered frames keyed by scene and exact pose, MB "
-        "(a 640 x 480 frame takes 4 MB); revisited poses (blocked moves, undone turns) are served from it unchanged; 0 turns it off"
+        90.0, ge=0.0, le=4096.0, description="memory for an LRU of rendered frames keyed by scene and exact pose, MB "
+        "(a 640 x 480 frame takes 5.5 MB: its colour is kept unshaded, as the hits it is shaded from when read); revisited poses "
+        "(blocked moves, undone turns) are served from it unchanged; 0 turns it off"
     )
 
     @model_validator(mode="after")

@@ -37,7 +37,7 @@ from numba import njit
 from aecnav_cli.datasets import ObjectNavSet, goals_key, read_objectnav, write_objectnav
 from aecnav_cli.datasets.frames import level_camera_pose, planar_pose
 from aecnav_cli.errors import AecnavError, ConfigError
-from aecnav_cli.kinds import Action, CameraIntrinsics, Command, EpisodeSpec, Observation, Truth, VelocityCommand, World
+from aecnav_cli.kinds import Action, CameraIntrinsics, Command, DeferredObservation, EpisodeSpec, Observation, Truth, VelocityCommand, World
 from aecnav_plugins.sims.procedural import setcache
 from aecnav_plugins.sims.procedural.episodegen import GeneratorRecord, build_set, generator_record
 from aecnav_plugins.sims.procedural.framecache import FrameCache
@@ -178,7 +178,7 @@ class ProceduralWorld(World):
         ep, s = self._ep, self.settings
         scene: Scene = ep["scene"]
         T_house = level_camera_pose(ep["xy"][0], ep["xy"][1], s.camera_height, ep["yaw"])
-        out = self.frame_cache.get(FrameCache.key(scene.scene_id, T_house), lambda: scene.renderer.render(self.camera, T_house))
+        out = self.frame_cache.get(FrameCache.key(scene.scene_id, T_house), lambda: scene.renderer.render_deferred(self.camera, T_house))
         if ep["goal_ids"]:
             ep["goal_px_max"] = max(ep["goal_px_max"], _goal_pixels(out["instance_ids"], ep["goal_lut"], 4) * 16)
             if ep["first_sighting"] is None and self._sighted(out["instance_ids"], out["depth_m"], ep["goal_lut"]):
@@ -187,7 +187,8 @@ class ProceduralWorld(World):
                  "goal_instance_ids": list(ep["goal_ids"]), "episode_from_house": ep["ep_from_house"].copy(),
                  "room_id": int(scene.house.room_at(ep["xy"])), "scene_id": scene.scene_id}
         truth = Truth(out["instance_ids"], scene.categories, extra)
-        return Observation(out["rgb"], out["depth_m"], self.camera, ep["ep_from_house"] @ T_house, ep["t"], truth)
+        # the colour is shaded when something reads obs.rgb (real perception, a recording), not for oracle runs
+        return DeferredObservation(out["rgb"].array, out["depth_m"], self.camera, ep["ep_from_house"] @ T_house, ep["t"], truth)
 
     @staticmethod
     def _goal_lut(scene: Scene, goal_ids: list[int]) -> np.ndarray:
