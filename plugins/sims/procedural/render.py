@@ -243,8 +243,8 @@ class Renderer:
     def render_deferred(self, camera: CameraIntrinsics, pose_house_from_cam: np.ndarray) -> dict:
         """`render`'s frame with its colour not shaded yet: ``rgb`` is a `DeferredRgb` (``.array()`` shades it)."""
         dirs = self._rays_cam(camera)
-        R = np.ascontiguousarray(pose_house_from_cam[:3, :3], np.float32)
-        origin = np.ascontiguousarray(pose_house_from_cam[:3, 3], np.float32)
+        R = np.array(pose_house_from_cam[:3, :3], np.float32)  # copies: a deferred colour keeps them
+        origin = np.array(pose_house_from_cam[:3, 3], np.float32)
         n, (h, w) = len(dirs), (camera.height, camera.width)
         if self.adaptive:
             hit = self._cast_adaptive(R, origin, h, w)
