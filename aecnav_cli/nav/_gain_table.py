@@ -42,7 +42,9 @@ MIN_TAIL = 3
 """A frontier with fewer viewpoints far from the agent gets no record."""
 
 # per-slot int64 columns of GainTable.slot
-STATE, BOX_R0, BOX_R1, BOX_C0, BOX_C1, FIRST, LENGTH, GEN, RECORD, MARK, STOP = range(11)
+STATE, BOX_R0, BOX_R1, BOX_C0, BOX_C1, FIRST, LENGTH, GEN, RECORD, MARK, STOP, LIST_R0, LIST_R1, LIST_C0, LIST_C1 = range(15)
+N_SLOT_COLUMNS = 15
+# BOX_*: the square every ray sample of the entry lies in; LIST_*: the box of its listed cells (empty: 0, 0, 0, 0)
 EMPTY, LIVE, DROPPED = 0, 1, 2
 # counters
 TOP, USED, CASTS, HITS, N_REC, MEM_TOP, REC_TOP, REC_HITS, TAG, EPOCH, N_LIVE = range(11)
@@ -124,6 +126,20 @@ def _compact(keys, slot, pool, counters, live_list):
 
 
 @nb.njit(cache=True, nogil=True)
+def _list_box(pool, first, top, w, slot, s):
+    """Write the half-open box of the flat cells ``pool[first:top]`` (a map ``w`` wide) to slot s's LIST_*."""
+    r0 = c0 = np.int64(1) << 62
+    r1 = c1 = np.int64(0)
+    for j in range(first, top):
+        r = pool[j] // w
+        c = pool[j] - r * w
+        r0, r1, c0, c1 = min(r0, r), max(r1, r + 1), min(c0, c), max(c1, c + 1)
+    if top == first:
+        r0 = r1 = c0 = c1 = 0
+    slot[s, LIST_R0], slot[s, LIST_R1], slot[s, LIST_C0], slot[s, LIST_C1] = r0, r1, c0, c1
+
+
+@nb.njit(cache=True, nogil=True)
 def _resolve(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps, reach, vstamp, vid0, keys, slot, pool, counters,
              live_list):
     """The slot of one viewpoint, cast and filed when the table does not hold it. Returns (slot,
@@ -163,6 +179,7 @@ def _resolve(explored, obstacles, r0f, c0f, hd, n_rays, start, step_rad, n_steps
     slot[s, BOX_C1] = c + reach + 1
     slot[s, FIRST] = counters[TOP]
     slot[s, LENGTH] = top - counters[TOP]
+    _list_box(pool, counters[TOP], top, explored.shape[1], slot, s)
     slot[s, GEN] += 1
     slot[s, RECORD] = -1
     slot[s, STOP] = int(math.ceil(far)) + 1
@@ -317,10 +334,12 @@ def viewpoint_gains(explored, obstacles, vps, v_off, agent_rc, tail_cells, half_
 
 
 @nb.njit(cache=True, nogil=True)
-def _meets(slot, i, changed):
-    """Whether entry i's box meets one of ``changed`` ((B, 4) int64 half-open r0, r1, c0, c1)."""
+def _meets(slot, i, changed, col=BOX_R0):
+    """Whether entry i's box (the four columns from ``col``: BOX_R0, its ray square, or LIST_R0, its
+    listed cells) meets one of ``changed`` ((B, 4) int64 half-open r0, r1, c0, c1)."""
+    r0, r1, c0, c1 = slot[i, col], slot[i, col + 1], slot[i, col + 2], slot[i, col + 3]
     for b in range(changed.shape[0]):
-        if changed[b, 0] < slot[i, BOX_R1] and slot[i, BOX_R0] < changed[b, 1] and changed[b, 2] < slot[i, BOX_C1] and slot[i, BOX_C0] < changed[b, 3]:
+        if changed[b, 0] < r1 and r0 < changed[b, 1] and changed[b, 2] < c1 and c0 < changed[b, 3]:
             return True
     return False
 
@@ -389,15 +408,15 @@ def expire_near_cells(keys, slot, cells, half_fov_rad, step_rad, live_list, coun
 
 @nb.njit(cache=True, nogil=True)
 def verify_viewpoints(slot, pool, explored, obstacles, changed, live_list, counters):
-    """Drop the live entries whose box meets one of ``changed`` ((B, 4) int64) and one of whose listed
-    cells is now explored or an obstacle (explored, obstacles: flat bool maps). Exact where the cells
+    """Drop the live entries whose listed cells' box meets one of ``changed`` ((B, 4) int64) and one of
+    whose listed cells is now explored or an obstacle (explored, obstacles: flat bool maps). Exact where the cells
     the entry's rays pass that were explored at its cast kept their obstacle state (`expire_viewpoints`
     drops the entries near a cell that did not): a listed cell was unknown and free then, so it is
     the only kind of cell that can change what the rays see."""
     n = 0
     for q in range(counters[N_LIVE]):
         i = live_list[q]
-        if _meets(slot, i, changed):
+        if _meets(slot, i, changed, LIST_R0):  # a listed cell outside every changed box is as it was
             for j in range(slot[i, FIRST], slot[i, FIRST] + slot[i, LENGTH]):
                 if explored[pool[j]] or obstacles[pool[j]]:
                     slot[i, STATE] = DROPPED
@@ -414,7 +433,7 @@ class GainTable:
         if slots < 16 or slots & (slots - 1):
             raise ValueError(f"slots must be a power of two of at least 16, not {slots}")
         self._keys = np.zeros((slots, 3), np.float64)
-        self._slot = np.zeros((slots, 11), np.int64)
+        self._slot = np.zeros((slots, N_SLOT_COLUMNS), np.int64)
         self._pool = np.zeros(cells, np.int32)
         self._rec = np.zeros((records, 4), np.int64)
         self._members = np.zeros((4 * records * 8, 2), np.int64)
