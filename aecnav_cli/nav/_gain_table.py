@@ -397,10 +397,13 @@ def expire_near_cells(keys, slot, cells, half_fov_rad, step_rad, live_list, coun
     entries that read the cell."""
     n_rays = int(math.floor(2.0 * half_fov_rad / step_rad + 1e-6)) + 1
     half_span = 0.5 * (n_rays - 1) * step_rad
+    box = np.empty((1, 4), np.int64)  # the cells' box: an entry whose ray square misses it samples none of them
+    box[0, 0], box[0, 1] = cells[:, 0].min(), cells[:, 0].max() + 1
+    box[0, 2], box[0, 3] = cells[:, 1].min(), cells[:, 1].max() + 1
     n = 0
     for q in range(counters[N_LIVE]):
         i = live_list[q]
-        if _samples_one(keys, slot, i, cells, half_span):
+        if _meets(slot, i, box) and _samples_one(keys, slot, i, cells, half_span):
             slot[i, STATE] = DROPPED
         n = _keep(slot, live_list, n, i)
     counters[N_LIVE] = n
