@@ -1,7 +1,7 @@
 """How often the embedded world sees a pose again, and what the frame cache (``frame_cache_mb``) saves.
 
     python benchmarks/frame_cache.py [--config configs/default.yaml] [--episodes 10] [--size 160x120]
-                                     [--variant nav.explore.use_semantic=false] [--cache-mb 64]
+                                     [--variant nav.explore.use_semantic=false] [--cache-mb 90]
 
 Runs the first ``--episodes`` of the config's episode set in this process, once per variant (the
 base config, then each ``--variant`` override), and logs every frame the world renders by its exact
@@ -93,7 +93,7 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--size", default="160x120", help="WIDTHxHEIGHT of the camera (the pose statistics barely depend on it)")
     ap.add_argument("--variant", action="append", default=[], help="an override (key=value) giving a second run to compare")
-    ap.add_argument("--cache-mb", type=float, default=64.0, help="the frame cache of each run, MB (the setting's default: 64)")
+    ap.add_argument("--cache-mb", type=float, default=90.0, help="the frame cache of each run, MB (the setting's default: 90)")
     args = ap.parse_args()
     try:
         w, h = (int(v) for v in args.size.lower().split("x"))
