@@ -412,10 +412,10 @@ def expire_near_cells(keys, slot, cells, half_fov_rad, step_rad, live_list, coun
 @nb.njit(cache=True, nogil=True)
 def verify_viewpoints(slot, pool, explored, obstacles, changed, live_list, counters):
     """Drop the live entries whose listed cells' box meets one of ``changed`` ((B, 4) int64) and one of
-    whose listed cells is now explored or an obstacle (explored, obstacles: flat bool maps). Exact where the cells
-    the entry's rays pass that were explored at its cast kept their obstacle state (`expire_viewpoints`
-    drops the entries near a cell that did not): a listed cell was unknown and free then, so it is
-    the only kind of cell that can change what the rays see."""
+    whose listed cells is now explored or an obstacle (explored, obstacles: flat bool maps). Exact
+    where the cells the entry's rays pass that were explored at its cast kept their obstacle state
+    (`expire_viewpoints` drops the entries near a cell that did not): a listed cell was unknown and
+    free then, so it is the only kind of cell that can change what the rays see."""
     n = 0
     for q in range(counters[N_LIVE]):
         i = live_list[q]
