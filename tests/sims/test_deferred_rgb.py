@@ -1,5 +1,7 @@
 """The embedded world shades a frame's colour when something reads ``obs.rgb``, and only then."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -8,6 +10,8 @@ from aecnav_cli.datasets.frames import level_camera_pose
 from aecnav_cli.kinds import Action, DeferredObservation, Observation
 from aecnav_plugins.sims.procedural import render as R
 from aecnav_plugins.sims.procedural.framecache import FrameCache
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _count_shading(monkeypatch) -> list:
@@ -79,7 +83,7 @@ def test_a_run_with_oracle_perception_never_shades(tmp_path, monkeypatch):
     from aecnav_cli.bench.runner import EpisodeRunner
 
     calls = _count_shading(monkeypatch)
-    cfg = load_config("configs/default.yaml", ["run.episodes=1", "sim.num_scenes=1", "sim.episodes_per_scene=1",
+    cfg = load_config(ROOT / "configs" / "default.yaml", ["run.episodes=1", "sim.num_scenes=1", "sim.episodes_per_scene=1",
                                                 "sim.width=160", "sim.height=120", "nav.control.max_steps=40"])
     runner = EpisodeRunner(cfg)
     try:
