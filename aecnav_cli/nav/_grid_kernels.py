@@ -139,8 +139,9 @@ def _dial(passable, start_r, start_c, labels, need, must, margin):
                 r += 1
             c = idx - r * w
             if r > 0 and r < h - 1 and c > 0 and c < w - 1:
-                # the eight relaxations written out: a loop over k with a switch took 9 % longer, and a helper
-                # taking the arrays costs numba a reference count per call (the search ran 3x slower)
+                # the eight relaxations written out: a loop over k (a switch, or tuples of flags and offsets)
+                # took 9 to 12 % longer, and a helper taking the arrays costs numba a reference count per call
+                # (the search ran 3x slower)
                 up, down, left, right = p[idx - w], p[idx + w], p[idx - 1], p[idx + 1]
                 if up:
                     n = idx - w
