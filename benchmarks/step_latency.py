@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plot", default="step_latency_scaling.png", help="with --scaling: where to save the plot")
     ap.add_argument("--scaling-steps", type=int, default=30, help="with --scaling: frames timed per building")
     ap.add_argument("--max-candidates", type=int, default=None, metavar="K",
-                    help="score only the K frontiers nearest by path (nav.explore.max_candidates, default 24; 0 = all, as the paper)")
+                    help="score only the K frontiers nearest by path (nav.explore.max_candidates, default 12; 0 = all, as the paper)")
     args = ap.parse_args(argv)
     sys.path.insert(0, ".")
     if args.max_candidates is not None and args.max_candidates < 0:

@@ -125,7 +125,7 @@ class ExploreConfig(_Section):
         "utility", description="utility: argmax U(f); nearest: the closest frontier by path length (CoW-style)"
     )
     max_candidates: int = Field(
-        24, ge=0, le=100000,
+        12, ge=0, le=100000,
         description="score only this many frontiers, the nearest by path (plus the one pursued), and stop the path search past "
         "them (not in the paper: bounds planning in large buildings); 0 = every frontier, as Eq. 8"
     )

@@ -3,8 +3,8 @@
 ``golden/decisions.npz`` holds four episodes of the default procedural set at 160x120 (frames and
 the decisions the code of 2026-12-15 took on them; ``golden/make_decision_trace.py`` wrote it).
 Replayed through today's maps, explorer and controller with the settings of that code (max readout,
-min-max S), every frame must choose the same frontier target and action, and score the same
-frontiers with the same G, C and S. The two long episodes are in the slow job.
+min-max S, every frontier scored), every frame must choose the same frontier target and action, and
+score the same frontiers with the same G, C and S. The two long episodes are in the slow job.
 """
 
 from __future__ import annotations
@@ -23,9 +23,10 @@ GOLDEN = Path(__file__).with_name("golden") / "decisions.npz"
 
 def old_rule() -> ExploreConfig:
     """The selection rule the golden was recorded with (issue 14 made median + floored the default; issue 13
-    counted the viewpoints back from the frontier end)."""
+    counted the viewpoints back from the frontier end and capped the frontiers scored)."""
     fields = ExploreConfig.model_fields
-    kw = {k: v for k, v in (("semantic_readout", "max"), ("semantic_norm", "minmax"), ("viewpoint_anchor", "agent")) if k in fields}
+    kw = {k: v for k, v in (("semantic_readout", "max"), ("semantic_norm", "minmax"), ("viewpoint_anchor", "agent"),
+                            ("max_candidates", 0)) if k in fields}
     return ExploreConfig(**kw)
 
 

@@ -132,7 +132,7 @@ def test_a_candidate_cap_scores_the_nearest_frontiers_and_keeps_the_pursued_one(
     capped.current = far  # pursuing a frontier far outside the ten: it stays scored, and stays chosen
     chosen = capped.best_frontier(maps, agent, 0.0)
     assert len(capped.frontiers) == 11 and np.array_equal(chosen.target_cell, far.target_cell)
-    assert ExploreConfig().max_candidates == 24 and len(full.frontiers) > 24  # so the default caps this map
+    assert ExploreConfig().max_candidates == 12 and len(full.frontiers) > 12  # so the default caps this map
 
 
 @pytest.mark.parametrize("field, bad", [

@@ -173,7 +173,7 @@ def test_g_from_the_table_and_the_records_equals_a_fresh_cast_along_a_walk(tiny,
     maps = TopDownMaps(MapConfig(size_cells=500))
     if tiny:
         monkeypatch.setattr(EX, "GainTable", lambda n: GT.GainTable(n, **TINY))
-    ex = EX.Explorer(ExploreConfig(), maps.cfg)
+    ex = EX.Explorer(ExploreConfig(max_candidates=24), maps.cfg)  # 24: enough long tails for records to be filed and hit
     real, calls = GT.viewpoint_gains, []
 
     def checked(*a):
