@@ -9,7 +9,9 @@ evidence (no detections) and planning (Explorer.best_frontier + Controller.towar
 is the 30 x 30 m fully explored map with 13 x 13 unknown pockets of 1.2 m (169 frontiers), timed
 cold (a fresh explorer on a map of unknown changes: everything computed) and repeated (map
 versions that changed no cell of any map, the value map included: the paths, G and the value map's
-spread are reused, S and the choice recomputed).
+spread are reused, S and the choice recomputed). Each row also gives the area the explorer's path
+search reached (median over the steps): under ``max_candidates`` it stops past the frontiers it
+scores, so planning follows that area rather than the explored one.
 """
 
 from __future__ import annotations
@@ -153,7 +155,7 @@ def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 16
         c0 = -k * ROOM_M / 2.0 + (k // 2 + 0.5) * ROOM_M  # the central room's centre
         area_m2 = float(maps.explored.sum()) * maps.cfg.cell_size**2
         t = {"mapping": [], "evidence": [], "planning": []}
-        n_front = []
+        n_front, searched = [], []
         for i, (x, y, yaw) in enumerate(_walk(steps + 2, c0, c0)):
             T = pose_from_xy_yaw(x, y, yaw)
             obs = Observation(rgb=rgb0, depth_m=render_depth(walls, cam, T), camera=cam, pose_world_from_cam=T, stamp_s=float(i))
@@ -171,8 +173,10 @@ def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 16
                 t["mapping"].append((c - b) * 1e3)
                 t["planning"].append((d - c) * 1e3)
                 n_front.append(len(explorer.frontiers))
+                searched.append(_searched_cells(explorer))
         total = np.add(np.add(t["mapping"], t["evidence"]), t["planning"])
         rows.append({"map": f"{side}x{side} m rooms", "explored_m2": round(area_m2, 1), "frontiers": round(float(np.mean(n_front)), 1),
+                     "searched_m2": round(float(np.median(searched)) * maps.cfg.cell_size**2, 1),
                      **{k: _stats(v) for k, v in t.items()}, "total": _stats(total)})
     maps, agent = pocket_maps()
     explorer = Explorer(explore_cfg, maps.cfg)
@@ -192,16 +196,24 @@ def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 16
     area_m2 = float(maps.explored.sum()) * maps.cfg.cell_size**2
     for name, v in (("30x30 m, 169 pockets, cold", cold[1:]), ("30x30 m, 169 pockets, repeated", warm)):
         rows.append({"map": name, "explored_m2": round(area_m2, 1), "frontiers": len(explorer.frontiers),
+                     "searched_m2": round(_searched_cells(explorer) * maps.cfg.cell_size**2, 1),
                      "planning": _stats(v), "total": _stats(v)})
     return {"rows": rows, "steps": steps, "image": [height, width], "clock": clock, "max_candidates": explore_cfg.max_candidates}
 
 
+def _searched_cells(explorer) -> int:
+    """Cells the explorer's last path search reached (its field; the search stops past the frontiers it scores)."""
+    memo = explorer._geometry
+    return 0 if memo is None else int(np.count_nonzero(memo[0].dist >= 0))
+
+
 def print_table(out: dict) -> None:
-    print(f"{'map':<32} {'explored m2':>11} {'frontiers':>9} {'mapping':>15} {'evidence':>15} {'planning':>15} {'total':>15}")
-    print(f"{'':<32} {'':>11} {'':>9}" + "   median / p99" * 4 + "   (ms)")
+    print(f"{'map':<32} {'explored m2':>11} {'searched m2':>11} {'frontiers':>9} {'mapping':>15} {'evidence':>15} {'planning':>15} {'total':>15}")
+    print(f"{'':<32} {'':>11} {'(median)':>11} {'':>9}" + "   median / p99" * 4 + "   (ms)")
     for r in out["rows"]:
         cell = lambda k: f"{r[k]['median_ms']:>7.2f} /{r[k]['p99_ms']:>6.2f}" if k in r else f"{'-':>15}"  # noqa: E731
-        print(f"{r['map']:<32} {r['explored_m2']:>11.0f} {r['frontiers']:>9} {cell('mapping')} {cell('evidence')} {cell('planning')} {cell('total')}")
+        print(f"{r['map']:<32} {r['explored_m2']:>11.0f} {r['searched_m2']:>11.0f} {r['frontiers']:>9} {cell('mapping')} {cell('evidence')} "
+              f"{cell('planning')} {cell('total')}")
 
 
 def plot(out: dict, path: str) -> None:

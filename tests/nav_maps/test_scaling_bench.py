@@ -47,6 +47,7 @@ def test_scaling_prints_a_table_saves_a_plot_and_ends_with_json(tmp_path, capsys
     out = json.loads(lines[-1])
     rows = out["rows"]
     assert [r["map"] for r in rows[:2]] == ["10x10 m rooms", "20x20 m rooms"] and rows[0]["explored_m2"] < rows[1]["explored_m2"]
+    assert all(0 < r["searched_m2"] <= r["explored_m2"] for r in rows)  # the search reaches explored cells only
     assert rows[-1]["frontiers"] == 12 and out["max_candidates"] == 12 and all(np.isfinite(r["total"]["median_ms"]) for r in rows)
     assert plot.stat().st_size > 1000 and out["plot"] == str(plot)
     assert any(line.startswith("20x20 m rooms") for line in lines)
