@@ -4,8 +4,8 @@
 
 Runs the given episodes of the default procedural set at 160x120 with the default config (the same
 recorder as ``aecnav run --record-frames``), then replays their frames through
-``tests/nav_maps/replay.py`` with the settings that reproduce the pre-issue-14 selection
-(``semantic_readout=max``, ``semantic_norm=minmax`` where those fields exist) and writes
+``tests/nav_maps/replay.py`` with the rule the test replays with (``test_decision_replay.old_rule``:
+the pre-issue-14 selection, viewpoints counted from the agent, every frontier scored) and writes
 ``tests/nav_maps/golden/decisions.npz``: per episode ``<id>/depth_mm`` (N, H, W) uint16 millimetres
 (the replay reads these, so the quantisation is part of the fixture), ``<id>/pose`` (N, 4, 4),
 ``<id>/scene_score`` (N,), the intrinsics, and the decisions of `replay.replay` (``<id>/target``,
@@ -26,17 +26,9 @@ ROOT = Path(__file__).resolve().parents[3]
 sys.path.insert(0, str(ROOT))
 
 from tests.nav_maps.replay import camera_of, replay  # noqa: E402
+from tests.nav_maps.test_decision_replay import old_rule  # noqa: E402  (the rule the test replays with)
 
 OUT = Path(__file__).with_name("decisions.npz")
-
-
-def old_rule():
-    """ExploreConfig of the pre-issue-14 selection (max readout, min-max S) in any code version."""
-    from aecnav_cli.nav.params import ExploreConfig
-
-    fields = ExploreConfig.model_fields
-    kw = {k: v for k, v in (("semantic_readout", "max"), ("semantic_norm", "minmax")) if k in fields}
-    return ExploreConfig(**kw)
 
 
 def main() -> None:
