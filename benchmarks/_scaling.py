@@ -194,9 +194,9 @@ def run_scaling(sides=(10, 20, 30, 40, 50, 60), steps: int = 30, width: int = 16
         explorer.best_frontier(maps, agent, 0.0)
         warm.append((now() - a) * 1e3)
     area_m2 = float(maps.explored.sum()) * maps.cfg.cell_size**2
+    searched_m2 = round(_searched_cells(explorer) * maps.cfg.cell_size**2, 1)  # every call searches the same map
     for name, v in (("30x30 m, 169 pockets, cold", cold[1:]), ("30x30 m, 169 pockets, repeated", warm)):
-        rows.append({"map": name, "explored_m2": round(area_m2, 1), "frontiers": len(explorer.frontiers),
-                     "searched_m2": round(_searched_cells(explorer) * maps.cfg.cell_size**2, 1),
+        rows.append({"map": name, "explored_m2": round(area_m2, 1), "frontiers": len(explorer.frontiers), "searched_m2": searched_m2,
                      "planning": _stats(v), "total": _stats(v)})
     return {"rows": rows, "steps": steps, "image": [height, width], "clock": clock, "max_candidates": explore_cfg.max_candidates}
 

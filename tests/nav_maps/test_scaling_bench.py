@@ -32,8 +32,8 @@ def test_the_building_maps_have_the_rooms_and_frontiers_they_claim():
 
     ex = Explorer(ExploreConfig(max_candidates=0), maps.cfg)
     assert ex.best_frontier(maps, agent, 0.0) is not None and len(ex.frontiers) == 169
-    capped = Explorer(ExploreConfig(), maps.cfg)  # the default scores the 12 nearest
-    assert capped.best_frontier(maps, agent, 0.0) is not None and len(capped.frontiers) == 12
+    capped = Explorer(ExploreConfig(), maps.cfg)  # the default scores the nearest few
+    assert capped.best_frontier(maps, agent, 0.0) is not None and len(capped.frontiers) == ExploreConfig().max_candidates
 
 
 def test_scaling_prints_a_table_saves_a_plot_and_ends_with_json(tmp_path, capsys, monkeypatch):
@@ -48,7 +48,10 @@ def test_scaling_prints_a_table_saves_a_plot_and_ends_with_json(tmp_path, capsys
     rows = out["rows"]
     assert [r["map"] for r in rows[:2]] == ["10x10 m rooms", "20x20 m rooms"] and rows[0]["explored_m2"] < rows[1]["explored_m2"]
     assert all(0 < r["searched_m2"] <= r["explored_m2"] for r in rows)  # the search reaches explored cells only
-    assert rows[-1]["frontiers"] == 12 and out["max_candidates"] == 12 and all(np.isfinite(r["total"]["median_ms"]) for r in rows)
+    from aecnav_cli.nav.params import ExploreConfig
+
+    cap = ExploreConfig().max_candidates
+    assert rows[-1]["frontiers"] == cap and out["max_candidates"] == cap and all(np.isfinite(r["total"]["median_ms"]) for r in rows)
     assert plot.stat().st_size > 1000 and out["plot"] == str(plot)
     assert any(line.startswith("20x20 m rooms") for line in lines)
 
