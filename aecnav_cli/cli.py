@@ -13,11 +13,11 @@ from typing import List, Optional
 
 import typer
 from rich.console import Console
-from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
 
 from aecnav_cli import __version__
-from aecnav_cli.errors import AecnavError
+from aecnav_cli.errors import EXIT_INTERRUPTED, AecnavError
 
 app = typer.Typer(
     name="aecnav",
@@ -29,8 +29,15 @@ app = typer.Typer(
 config_app = typer.Typer(help="Show and validate run configs.", no_args_is_help=True)
 app.add_typer(config_app, name="config")
 
-console = Console()
-err_console = Console(stderr=True)
+# markup off: paths, targets, category names and --set keys are the user's text, never rich markup
+# ("x[/red].yaml" is a file name); colour comes from Text styles only (see _tagged)
+console = Console(markup=False)
+err_console = Console(stderr=True, markup=False)
+
+
+def _tagged(tag: str, style: str, text: str) -> Text:
+    """``tag`` in ``style``, then ``text`` as it is (no markup parsed in it)."""
+    return Text.assemble((tag, style), " ", str(text))
 
 SetOption = typer.Option(None, "--set", help="override a config field: dotted.path=value (YAML-typed); repeatable")
 TrustOption = typer.Option(False, "--trust-remote-code", help="allow backends to run code the config names (torch.hub, "
@@ -46,8 +53,14 @@ def _version_callback(value: bool) -> None:
 @app.callback()
 def _root(
     version: bool = typer.Option(False, "--version", callback=_version_callback, is_eager=True, help="print the version and exit"),
+    debug: bool = typer.Option(False, "--debug", help="print tracebacks of handled errors, refusals and Ctrl-C "
+                               "(= AECNAV_DEBUG=1), for a bug report"),
 ) -> None:
     """Zero-shot, open-vocabulary object-goal navigation (AECNav)."""
+    if debug:
+        import os
+
+        os.environ["AECNAV_DEBUG"] = "1"  # worker processes inherit it
 
 
 # --- plugins -----------------------------------------------------------------------------------
@@ -112,7 +125,7 @@ def plugins(
         if style == "" and row["ready"] != "yes":
             style = "yellow"
         cells = (row["kind"], row["name"], row["distribution"], row["version"], row["status"], row["ready"], row["description"])
-        table.add_row(*(escape(c) for c in cells), style=style)  # "[radio]" is text, not rich markup
+        table.add_row(*cells, style=style)  # the console parses no markup: "[radio]" is text
     console.print(table)
     if options:
         for row in rows:
@@ -122,7 +135,7 @@ def plugins(
             for col in ("field", "type", "default", "description"):
                 sub.add_column(col, overflow="fold")
             for name, opt in row["options"].items():
-                sub.add_row(*(escape(c) for c in (name, opt["type"], json.dumps(opt["default"]), opt["description"] or "")))
+                sub.add_row(name, opt["type"], json.dumps(opt["default"]), opt["description"] or "")
             console.print(sub)
 
 
@@ -198,9 +211,9 @@ def check(
         settings[".".join(path)] = value
     report = check_backend(kind, name, settings)
     for line in report.passed:
-        console.print(f"[green]ok[/green]   {escape(line)}", highlight=False)
+        console.print(_tagged("ok  ", "green", line), highlight=False)
     for line in report.failed:
-        console.print(f"[red]FAIL[/red] {escape(line)}", highlight=False)
+        console.print(_tagged("FAIL", "red", line), highlight=False)
     if report.failed:
         raise typer.Exit(1)
 
@@ -280,13 +293,13 @@ def run(
         saved = (Path(out_dir) / "episodes.jsonl").exists()
         err_console.print("interrupted: " + (f"the finished episodes are saved; continue with aecnav run --resume {out_dir}"
                                              if saved else "no episode had finished, nothing was kept"), highlight=False, soft_wrap=True)
-        raise typer.Exit(130)
+        raise typer.Exit(EXIT_INTERRUPTED)
     console.print(format_summary_table(summary, title=f"AECNav: {out_dir}"))
     console.print(f"results: {out_dir}/episodes.jsonl, {out_dir}/summary.json, {out_dir}/config.yaml" + recordings_note(out_dir, rrd))
     if summary.get("n_errors"):
         from aecnav_cli.bench.benchmark import errors_message
 
-        err_console.print(f"[red]error:[/red] {errors_message(out_dir, summary)}", highlight=False, soft_wrap=True)
+        err_console.print(_tagged("error:", "red", errors_message(out_dir, summary)), highlight=False, soft_wrap=True)
         raise typer.Exit(1)
 
 
@@ -450,13 +463,47 @@ from aecnav_cli.datasets.cli import datasets_app  # noqa: E402 (typer and rich o
 app.add_typer(datasets_app, name="datasets")
 
 
+def debug_requested() -> bool:
+    """``aecnav --debug ...`` or ``AECNAV_DEBUG=1``: show the tracebacks of handled errors too."""
+    import os
+
+    return os.environ.get("AECNAV_DEBUG", "").strip().lower() in ("1", "true", "yes")
+
+
+def _print_error(text: str) -> None:
+    err_console.print(_tagged("error:", "red", text), highlight=False, soft_wrap=True)
+
+
 def main() -> None:
-    """Console-script entry point: user errors print one line and exit 2, no traceback."""
+    """Console-script entry point: user errors print one line and exit with their code (docs/exit-codes.md),
+    no traceback unless ``--debug`` or ``AECNAV_DEBUG=1`` asks for one."""
+    import errno
+    import os
+    import traceback
+
     try:
         app()
     except AecnavError as exc:
-        err_console.print(f"[red]error:[/red] {exc}", highlight=False, soft_wrap=True)
-        sys.exit(2)
+        if debug_requested():
+            traceback.print_exc()
+        _print_error(str(exc))
+        sys.exit(exc.exit_code)
+    except KeyboardInterrupt:  # outside a run's own handling (start-up, a report, a download)
+        if debug_requested():
+            traceback.print_exc()
+        err_console.print("interrupted", highlight=False)
+        sys.exit(EXIT_INTERRUPTED)
+    except OSError as exc:  # a full or read-only disk met outside a results folder's own handling
+        from aecnav_cli.errors import results_io_error
+
+        if exc.errno not in (errno.ENOSPC, errno.EROFS, getattr(errno, "EDQUOT", errno.ENOSPC)):
+            raise
+        if debug_requested():
+            traceback.print_exc()
+        where = Path(exc.filename).parent if exc.filename else Path.cwd()
+        err = results_io_error(exc, where, "writing", "run the command again")
+        _print_error(str(err))
+        sys.exit(err.exit_code)
 
 
 if __name__ == "__main__":

@@ -120,17 +120,29 @@ def load_yaml_text(text: str, where: str) -> Any:
         raise ConfigError(f"{where}: nested too deeply") from None
 
 
-def read_yaml_file(path: Path, what: str = "config file") -> Any:
-    """Read and parse a YAML file within the limits; the messages name ``path`` and say what to do."""
+def read_yaml_file(path: Path, what: str = "config file", *, nofollow: bool = False) -> Any:
+    """Read and parse a YAML file within the limits; the messages name ``path`` and say what to do.
+
+    nofollow: refuse a symbolic link at ``path`` (a results folder's config.yaml) instead of reading through it.
+    """
     path = Path(path)
+    if nofollow:
+        from aecnav_cli.userfiles import check_not_link
+
+        check_not_link(path)
     if not path.is_file():
         raise ConfigError(f"{path}: no such {what}" + (" (it is a folder)" if path.is_dir() else ""))
     try:
         size = path.stat().st_size
         if size > MAX_BYTES:
             raise ConfigError(f"{path}: {size:,} bytes, larger than the {MAX_BYTES // 1024} KiB a {what} may have; is this the right file?")
-        with open(path, "rb") as f:
-            raw = f.read(MAX_BYTES + 1)
+        if nofollow:
+            from aecnav_cli.userfiles import read_bytes_nofollow
+
+            raw = read_bytes_nofollow(path, MAX_BYTES + 1)
+        else:
+            with open(path, "rb") as f:
+                raw = f.read(MAX_BYTES + 1)
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read the {what} ({exc.strerror or type(exc).__name__})") from None
     try:

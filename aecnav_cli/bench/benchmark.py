@@ -5,6 +5,9 @@ This is what ``aecnav run`` calls; the folder layout is described in :mod:`aecna
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import os
 from collections import Counter
 from pathlib import Path
 from typing import Any, Callable
@@ -16,7 +19,7 @@ from aecnav_cli.bench.executors import LocalPool, Outputs, RunnerFactory, execut
 from aecnav_cli.bench.lock import FolderLock
 from aecnav_cli.bench.runner import EpisodeRunner
 from aecnav_cli.bench.summary import write_summary
-from aecnav_cli.errors import AecnavError
+from aecnav_cli.errors import AecnavError, results_io_error
 from aecnav_cli.kinds import EpisodeSpec
 
 Progress = Callable[[int, int, "dict | None"], None]
@@ -131,16 +134,49 @@ def run_benchmark(
     before its first episode is recorded leaves no folder behind (nor the files it wrote in one).
     """
     out_dir = Path(out_dir)
+    try:
+        return _run_locked(cfg, out_dir, resume, progress, record_frames, registry, runner_factory, retry_errors)
+    except OSError as exc:  # a full disk, a read-only or vanished folder: one line and its own exit code
+        if not _about_results(exc, out_dir):
+            raise  # a backend's own file (weights, an episode set): not the results folder's business
+        raise results_io_error(exc, out_dir, "writing the results", _resume_advice(out_dir)) from None
+
+
+def _about_results(exc: OSError, out_dir: Path) -> bool:
+    """Whether ``exc`` is about the results folder: a full or read-only disk, the folder gone, or a path in it."""
+    if exc.errno in (errno.ENOSPC, errno.EROFS, getattr(errno, "EDQUOT", errno.ENOSPC)) or not out_dir.is_dir():
+        return True
+    name = exc.filename
+    try:
+        return name is not None and Path(os.path.abspath(name)).is_relative_to(Path(os.path.abspath(out_dir)))
+    except (TypeError, ValueError):
+        return False
+
+
+def _resume_advice(out_dir: Path) -> str:
+    if os.path.lexists(out_dir / R.EPISODES_FILE):
+        return f"continue the run with aecnav run --resume {out_dir}"
+    return "run it again"
+
+
+def _run_locked(cfg: Any, out_dir: Path, resume: bool, progress: Progress | None, record_frames: Path | None,
+                registry: Any, runner_factory: RunnerFactory | None, retry_errors: bool) -> dict:
+    """:func:`run_benchmark` once ``out_dir`` is a Path; OSErrors pass up to be put in one line."""
     if out_dir.exists() and not out_dir.is_dir():
         raise AecnavError(f"{out_dir} is a file, not a folder; give --out a folder for the results")
     if retry_errors and not resume:
         raise AecnavError("--retry-errors reruns the failed episodes of a run: use it with --resume DIR")
+    if out_dir.is_dir():
+        R.check_results_folder(out_dir)  # a link where a results file belongs: refused before anything is written
     if resume:
         R.read_config_data(out_dir)  # one line when there is no run to resume, before anything is created
     made = [p for p in (out_dir, *out_dir.parents) if not p.exists()]  # what mkdir creates, deepest first
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:  # a parent that is a file, no permission, a read-only disk
+        if exc.errno in (errno.ENOSPC, errno.EROFS, errno.EACCES, errno.EPERM):
+            raise results_io_error(exc, out_dir.parent if out_dir.parent.is_dir() else out_dir, "creating the results "
+                                   "folder", "run it again, or choose another --out") from None
         raise AecnavError(f"cannot create the results folder {out_dir} ({exc.strerror or exc}); choose another --out") from None
     lock = FolderLock(out_dir)
     try:
@@ -158,13 +194,15 @@ def run_benchmark(
     except BaseException:
         if not jsonl.exists():  # nothing ran: leave no trace of this run
             for path in wrote:
-                path.unlink(missing_ok=True)
+                with contextlib.suppress(OSError):
+                    path.unlink(missing_ok=True)
             lock.release()
             _remove_if_empty(made)
         raise
     finally:
         if jsonl.exists():
-            write_summary(out_dir)  # also after Ctrl-C or a failure: the summary of what finished
+            with contextlib.suppress(OSError):  # also after Ctrl-C or a failure: the summary of what finished
+                write_summary(out_dir)  # (a full disk may refuse it: it is recomputed from the jsonl next time)
         lock.release()
     return write_summary(out_dir)
 

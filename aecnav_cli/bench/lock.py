@@ -4,7 +4,8 @@ The lock is ``DIR/.aecnav.lock``, a small JSON file naming its holder (pid, host
 the OS has ``fcntl`` (Linux, macOS) the file is also ``flock``-ed: the kernel drops that lock the
 moment its process dies, however it dies, so a stale file never blocks. Elsewhere the holder's pid is
 checked: a lock of a process that no longer exists on this host is taken over. The file is removed
-when the run ends.
+when the run ends. It is opened with ``O_NOFOLLOW``: a symbolic link planted at its name is refused
+in one line, never written through.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from aecnav_cli.errors import AecnavError
+from aecnav_cli.userfiles import open_nofollow, read_text_nofollow
 
 LOCK_FILE = ".aecnav.lock"
 
@@ -37,8 +39,8 @@ def _holder_text(info: dict[str, Any]) -> str:
 
 def _read_info(path: Path) -> dict[str, Any]:
     try:
-        data = json.loads(path.read_text(encoding="utf-8")[:4096])
-    except (OSError, ValueError):
+        data = json.loads(read_text_nofollow(path, 4096))
+    except (OSError, ValueError, AecnavError):
         return {}
     return data if isinstance(data, dict) else {}
 
@@ -68,10 +70,14 @@ class FolderLock:
             fd = self._open()
             if fd is None:
                 continue
-            os.ftruncate(fd, 0)
-            os.write(fd, (json.dumps(info) + "\n").encode("utf-8"))
-            os.fsync(fd)
             self._fd = fd
+            try:
+                os.ftruncate(fd, 0)
+                os.write(fd, (json.dumps(info) + "\n").encode("utf-8"))
+                os.fsync(fd)
+            except OSError:  # a full disk: no lock left behind
+                self.release()
+                raise
             return self
         raise FolderLocked(f"{self.folder}: could not take the results folder's lock ({self.path}); try again")
 
@@ -79,14 +85,14 @@ class FolderLock:
         """An open, locked descriptor of the lock file, None to retry, or FolderLocked."""
         if fcntl is None:
             return self._open_without_flock()
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        fd = open_nofollow(self.path, os.O_RDWR | os.O_CREAT)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             os.close(fd)
             raise self._refusal(_read_info(self.path)) from None
         try:
-            same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            same = os.fstat(fd).st_ino == os.lstat(self.path).st_ino
         except FileNotFoundError:
             same = False
         if not same:  # we locked a file its holder had just removed
@@ -96,7 +102,7 @@ class FolderLock:
 
     def _open_without_flock(self) -> int | None:
         try:
-            return os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o644)
+            return open_nofollow(self.path, os.O_RDWR | os.O_CREAT | os.O_EXCL)
         except FileExistsError:
             info = _read_info(self.path)
             pid = info.get("pid")

@@ -20,6 +20,23 @@ def _plt():
     return plt
 
 
+def _plain_text(fn: Any) -> Any:
+    """Run a plot function with mathtext and TeX off: its labels are user text (an open-vocabulary
+    target, a category name such as "$\\frac{1}{$", a variant name), drawn as written, never parsed."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        if _plt() is None:
+            return None
+        import matplotlib
+
+        with matplotlib.rc_context({"text.parse_math": False, "text.usetex": False}):
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
 def have_matplotlib() -> bool:
     return _plt() is not None
 
@@ -32,6 +49,7 @@ def _png(fig: Any) -> bytes:
     return buf.getvalue()
 
 
+@_plain_text
 def heatmap_png(rows: list[dict[str, Any]], grid: dict[str, Any]) -> bytes | None:
     """SR and SPL (percent) over a two-axis grid; ``rows`` as :func:`ablate.ablation_rows` returns them."""
     plt = _plt()
@@ -77,6 +95,7 @@ def integer_bins(vals: np.ndarray, bins: int) -> np.ndarray:
     return np.arange(lo, hi + width + 1, width) - 0.5
 
 
+@_plain_text
 def hist_png(values: Sequence[float], title: str, xlabel: str, bins: int = 20, *, integer_x: bool = False) -> bytes | None:
     """A histogram of ``values`` (None skipped) counting episodes: the count axis has whole-number ticks.
 
@@ -97,6 +116,7 @@ def hist_png(values: Sequence[float], title: str, xlabel: str, bins: int = 20, *
     return _png(fig)
 
 
+@_plain_text
 def bars_png(labels: Sequence[str], series: dict[str, Sequence[float]], title: str, ylabel: str,
              *, integer_y: bool = False) -> bytes | None:
     """Grouped bars: one group per label, one bar per series; ``integer_y``: counts, whole-number ticks."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 import base64
 import html
 import json
+import os
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -121,11 +122,11 @@ def run_sections(result_dir: Path) -> str:
     if errors:
         parts += ["<h2>Errors</h2>", _table(["episode", "error"], [(e["episode_id"], e["error"]) for e in errors]),
                   f"<pre>{_e(errors[0].get('traceback'))}</pre>"]
-    cfg_path = result_dir / R.CONFIG_FILE
+    cfg_path = result_dir / R.CONFIG_FILE  # read without following a link: a planted one never leaks into the page
     if cfg_path.exists():
-        parts += ["<h2>Configuration</h2>", f"<pre>{_e(cfg_path.read_text())}</pre>"]
+        parts += ["<h2>Configuration</h2>", f"<pre>{_e(R.read_text_nofollow(cfg_path))}</pre>"]
     if (result_dir / R.VERSIONS_FILE).exists():
-        parts += [f"<pre>{_e((result_dir / R.VERSIONS_FILE).read_text())}</pre>"]
+        parts += [f"<pre>{_e(R.read_text_nofollow(result_dir / R.VERSIONS_FILE))}</pre>"]
     return "".join(parts)
 
 
@@ -169,14 +170,22 @@ def ablation_sections(out_dir: Path) -> str:
     from aecnav_cli.bench.stats import INTERVAL_NOTE
 
     out_dir = Path(out_dir)
+    manifest = json.loads(R.read_text_nofollow(out_dir / "ablation.json"))
+    for row in manifest.get("rows") or []:  # each variant's folder is a real folder in this one, never a link elsewhere
+        folder = out_dir / str(row.get("folder"))
+        if os.path.abspath(folder).startswith(os.path.abspath(out_dir) + os.sep):
+            R.check_not_link(folder, folder=True)
+            R.check_results_folder(folder)
+        else:
+            raise AecnavError(f"{out_dir / 'ablation.json'}: variant folder {str(row.get('folder'))[:80]!r} is not inside "
+                              f"{out_dir}; a report reads only the folder it is given")
     rows = ablation_rows(out_dir)
-    manifest = json.loads((out_dir / "ablation.json").read_text())
     parts = ["<h2>Variants</h2>", _table(COLUMNS, [_cells(r) for r in rows]),
              '<p class="note">SR, SPL, never sighted, gate skip, dSR and dSPL in %; first sighting in steps. Differences are '
              'paired over the same episodes; intervals: ' + INTERVAL_NOTE + '.</p>']
     heat = out_dir / "heatmap.png"
     if heat.exists():
-        parts += ["<h2>Grid</h2>", _img(heat.read_bytes(), "heatmap")]
+        parts += ["<h2>Grid</h2>", _img(R.read_bytes_nofollow(heat), "heatmap")]
     elif manifest.get("grid") and len(manifest["grid"]["axes"]) == 2:
         grid_png = plots.heatmap_png(rows, manifest["grid"])
         parts += ["<h2>Grid</h2>", _img(grid_png, "heatmap")] if grid_png else []
@@ -188,9 +197,23 @@ def ablation_sections(out_dir: Path) -> str:
 
 
 def write_report(result_dir: Path) -> Path:
-    """Write ``DIR/report.html`` for a run or ablation folder; returns its path."""
+    """Write ``DIR/report.html`` for a run or ablation folder; returns its path.
+
+    A symbolic link where a results file belongs is refused in one line before anything is read; a
+    full, read-only or vanished folder is one line with its own exit code (:mod:`aecnav_cli.errors`).
+    """
+    from aecnav_cli.errors import results_io_error
+
     result_dir = Path(result_dir)
-    if (result_dir / "ablation.json").exists():
+    R.check_results_folder(result_dir)
+    try:
+        return _write_report(result_dir)
+    except OSError as exc:
+        raise results_io_error(exc, result_dir, "writing the report", "run aecnav report again") from None
+
+
+def _write_report(result_dir: Path) -> Path:
+    if os.path.lexists(result_dir / "ablation.json"):
         body, title = ablation_sections(result_dir), f"AECNav ablation - {result_dir.name}"
     elif (result_dir / R.EPISODES_FILE).exists() or (result_dir / R.CONFIG_FILE).exists():
         body, title = run_sections(result_dir), f"AECNav run - {result_dir.name}"

@@ -31,12 +31,38 @@ from typing import Any
 import numpy as np
 import yaml
 
+from aecnav_cli.bench.lock import LOCK_FILE
 from aecnav_cli.errors import AecnavError
-from aecnav_cli.userfiles import atomic_write_bytes, atomic_write_text  # noqa: F401 -- the results' writers
+from aecnav_cli.userfiles import (  # noqa: F401 -- the results' writers and readers
+    atomic_write_bytes, atomic_write_text, check_not_link, open_nofollow, read_bytes_nofollow, read_text_nofollow,
+)
 
 CONFIG_FILE, VERSIONS_FILE, EPISODES_FILE, SUMMARY_FILE = "config.yaml", "versions.json", "episodes.jsonl", "summary.json"
 EXECUTION_ONLY = ("workers", "executor", "ray_address", "out", "record", "episode_timeout_s", "startup_timeout_s")
 """``run.*`` fields that change how a run executes but not its results; a resume may change them."""
+RESULT_FILES = (LOCK_FILE, CONFIG_FILE, VERSIONS_FILE, EPISODES_FILE, SUMMARY_FILE, "report.html",
+                "ablation.json", "table.md", "table.csv", "heatmap.png")
+"""Every file name a run, a resume, an ablation or a report reads or writes directly in a results folder."""
+RECORDINGS = "recordings"
+
+
+def check_results_folder(result_dir: Path) -> None:
+    """Refuse, in one line and before anything is written, a results folder holding a symbolic link
+    (or a folder, a pipe...) where one of its files belongs: :data:`RESULT_FILES`, ``recordings/``
+    and what lies in it, two levels deep. The readers and writers also open without following links
+    (``O_NOFOLLOW``), so a link planted after this check is refused too, never followed."""
+    result_dir = Path(result_dir)
+    for name in RESULT_FILES:
+        check_not_link(result_dir / name)
+    rec = result_dir / RECORDINGS
+    check_not_link(rec, folder=True)
+    if not rec.is_dir():
+        return
+    for entry in os.scandir(rec):
+        check_not_link(Path(entry.path), folder=entry.is_dir(follow_symlinks=False))
+        if entry.is_dir(follow_symlinks=False):
+            for sub in os.scandir(entry.path):
+                check_not_link(Path(sub.path), folder=sub.is_dir(follow_symlinks=False))
 
 # --------------------------------------------------------------------------------------------
 # Atomic files
@@ -79,13 +105,23 @@ def _finite(obj: Any) -> Any:
 
 def append_jsonl(path: Path, record: dict) -> None:
     """Append ``record`` as one line: a single write of the whole line with O_APPEND, then fsync."""
+    import errno
+
     line = (to_json(record) + "\n").encode("utf-8")
-    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    fd = open_nofollow(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
     try:
-        written = os.write(fd, line)
-        if written != len(line):  # a full disk; the torn line is cut off by the next resume
-            raise OSError(f"{path}: short write ({written} of {len(line)} bytes); is the disk full?")
-        os.fsync(fd)
+        size = os.fstat(fd).st_size
+        try:
+            written = os.write(fd, line)
+            if written != len(line):  # a full disk
+                raise OSError(errno.ENOSPC, f"short write ({written} of {len(line)} bytes)", str(path))
+            os.fsync(fd)
+        except OSError:
+            try:  # no torn line left behind: the file ends where the last whole line ended
+                os.ftruncate(fd, size)
+            except OSError:
+                pass  # the next resume cuts the torn line off (repair_jsonl)
+            raise
     finally:
         os.close(fd)
 
@@ -94,9 +130,9 @@ def scan_jsonl(path: Path) -> tuple[list[dict], int, int]:
     """``(records, good_bytes, n_bad)``: the complete, valid lines; the byte length of the leading
     run of good lines; and how many lines were torn or invalid (and ignored)."""
     path = Path(path)
-    if not path.exists():
+    if not os.path.lexists(path):
         return [], 0, 0
-    data = path.read_bytes()
+    data = read_bytes_nofollow(path)
     records: list[dict] = []
     good_bytes, n_bad, pos, clean = 0, 0, 0, True
     while pos < len(data):
@@ -138,14 +174,18 @@ def repair_jsonl(path: Path) -> int:
     complete line. Invalid lines elsewhere (a hand-edited file) make it rewrite atomically.
     """
     path = Path(path)
-    if not path.exists():
+    if not os.path.lexists(path):
         return 0
     records, good_bytes, n_bad = scan_jsonl(path)
-    data = path.read_bytes()
+    data = read_bytes_nofollow(path)
     if len(data) == good_bytes:
         return 0
     if _only_tail_bad(data, good_bytes):
-        os.truncate(path, good_bytes)
+        fd = open_nofollow(path, os.O_WRONLY)
+        try:
+            os.ftruncate(fd, good_bytes)
+        finally:
+            os.close(fd)
     else:
         atomic_write_text(path, "".join(to_json(r) + "\n" for r in records))
     return max(n_bad, 1)
@@ -219,11 +259,12 @@ def check_same_config(stored: dict, requested: dict, result_dir: Path,
 
 def read_config_data(result_dir: Path) -> dict:
     path = Path(result_dir) / CONFIG_FILE
+    check_not_link(path)
     if not path.is_file():
         raise AecnavError(f"{result_dir}: no {CONFIG_FILE}, so there is no run to resume here")
     from aecnav_cli.safeyaml import read_yaml_file
 
-    data = read_yaml_file(path) or {}
+    data = read_yaml_file(path, nofollow=True) or {}
     if not isinstance(data, dict):
         raise AecnavError(f"{path}: not a config mapping")
     return data
@@ -263,8 +304,8 @@ def confuser_record() -> dict[str, Any]:
 def read_versions(result_dir: Path) -> dict[str, Any]:
     """``versions.json`` of a results folder ({} when it is missing or unreadable)."""
     try:
-        data = json.loads((Path(result_dir) / VERSIONS_FILE).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        data = json.loads(read_text_nofollow(Path(result_dir) / VERSIONS_FILE))
+    except (OSError, ValueError):  # (a link there raises LinkRefused: never read)
         return {}
     return data if isinstance(data, dict) else {}
 

@@ -14,8 +14,11 @@ episode in flight:
   the episode becomes a result with ``failure_cause="crashed"`` and the signal (or exit code) in
   ``signal`` and in the one-line ``error``.
 
-A worker that fails or dies before it is ready is the machinery failing, not an episode: the run
-stops with a one-line :class:`~aecnav_cli.errors.AecnavError`. Workers die with their parent: on
+A worker that dies before it is ready (the OOM killer while weights load) is replaced, up to
+``MAX_STARTS`` starts per worker; one whose backends raise while they are built (missing weights, a
+refused ``--trust-remote-code``) is not, as a new one would fail the same way. The run goes on with
+the workers that started and fails, with one line saying why, only when every start failed. Workers
+print no traceback when they are stopped, refused or interrupted (``AECNAV_DEBUG=1`` shows them). Workers die with their parent: on
 Linux through ``prctl(PR_SET_PDEATHSIG, SIGKILL)``, everywhere through a thread that watches the
 parent's pid and multiprocessing's parent sentinel; they ignore SIGINT, so a Ctrl-C is the parent's
 to handle (it stops them). (PDEATHSIG fires when the parent *thread* that started the worker ends:
@@ -41,6 +44,10 @@ _THREAD_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NU
 _PARENT_POLL_S = 0.5  # how often a worker's watchdog checks that its parent still exists
 _STOP_GRACE_S = 2.0  # between SIGTERM and SIGKILL: time for a worker to close its backends
 _PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+MAX_STARTS = 3
+"""Starts one worker slot gets when its process dies during start-up, before the slot is given up."""
+_finished = False
+"""Set once a worker's body is done: a SIGTERM after that (during interpreter exit) just exits."""
 
 
 def signal_name(exitcode: int | None) -> str:
@@ -98,7 +105,13 @@ def _die_with_parent(parent_pid: int) -> None:
 
 
 def _on_sigterm(signum: int, frame: Any) -> None:
+    if _finished:  # already in interpreter exit (atexit callbacks): raising there prints "Exception ignored"
+        os._exit(128 + signum)
     raise SystemExit(128 + signum)  # unwinds through the runner's finally blocks: backends get closed
+
+
+def _debug() -> bool:
+    return os.environ.get("AECNAV_DEBUG", "").strip().lower() in ("1", "true", "yes")
 
 
 def _one_line(exc: BaseException) -> str:
@@ -108,29 +121,77 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _worker_main(conn: Any, cfg: Any, runner_factory: Callable[[Any], Any], parent_pid: int) -> None:
-    """The body of a worker process: build the runner, then run episodes until told to stop."""
+    """The body of a worker process: build the runner, then run episodes until told to stop.
+
+    Stopped (SIGTERM), refused or interrupted, it exits without a traceback; the parent says what
+    happened, once. ``AECNAV_DEBUG=1`` prints the traceback too.
+    """
+    global _finished
     _die_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):  # blocked by the parent while it started us (see _sigint_blocked)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     if hasattr(signal, "SIGTERM"):
         signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        runner = runner_factory(cfg)
-    except BaseException as exc:
-        conn.send(("init_error", _one_line(exc)))
-        return
-    try:
-        conn.send(("ready", None))
-        while True:
-            try:
-                msg = conn.recv()
-            except EOFError:
-                break
-            if msg is None:
-                break
-            spec, kwargs = msg
-            conn.send(("result", runner.run(spec, **kwargs)))
+        try:
+            runner = runner_factory(cfg)
+        except SystemExit:  # stopped by the parent while starting up: it knows why
+            return
+        except BaseException as exc:
+            if _debug():
+                import traceback
+
+                traceback.print_exc()
+            with contextlib.suppress(OSError, ValueError):  # the parent may be gone already
+                conn.send(("init_error", _one_line(exc)))
+            return
+        try:
+            conn.send(("ready", None))
+            while True:
+                try:
+                    msg = conn.recv()
+                except (EOFError, OSError):
+                    break
+                if msg is None:
+                    break
+                spec, kwargs = msg
+                conn.send(("result", runner.run(spec, **kwargs)))
+        except (SystemExit, KeyboardInterrupt, BrokenPipeError, ConnectionResetError) as exc:
+            # stopped, a backend's own KeyboardInterrupt, or the parent gone: the parent records the
+            # episode (crashed, with this exit code), so no traceback here
+            if _debug():
+                import traceback
+
+                traceback.print_exc()
+            code = exc.code if isinstance(exc, SystemExit) and isinstance(exc.code, int) else 130 \
+                if isinstance(exc, KeyboardInterrupt) else 1
+            with contextlib.suppress(BaseException):
+                runner.close()
+            _finished = True
+            sys.stderr.flush()
+            os._exit(code)
+        finally:
+            with contextlib.suppress(SystemExit):
+                runner.close()
     finally:
-        runner.close()
+        _finished = True
+
+
+@contextlib.contextmanager
+def _sigint_blocked() -> Iterator[None]:
+    """Block SIGINT in this thread while a worker is started: the child inherits the blocked mask
+    through fork and exec, so a Ctrl-C during its interpreter's start-up (before it ignores SIGINT)
+    stays pending and is then discarded, instead of a KeyboardInterrupt traceback from a worker.
+    The parent's own Ctrl-C is only delayed until the start returns."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 # --------------------------------------------------------------------------------------------
@@ -159,6 +220,8 @@ def child_threads(n_threads: int) -> Iterator[None]:
 class _Worker:
     proc: Any
     conn: Any
+    starts: int = 1
+    """How many processes this slot has started without one getting ready."""
     ready: bool = False
     spec: EpisodeSpec | None = None
     started: float = 0.0
@@ -185,6 +248,8 @@ class WorkerPool:
         self._ctx = mp.get_context(start_method)
         self._threads = max(1, (os.cpu_count() or 1) // self.n)
         self._workers: list[_Worker] = []
+        self._start_failure: str | None = None
+        """Why the last worker that failed to start failed (said once, when every start failed)."""
         try:
             for _ in range(self.n):
                 self._workers.append(self._spawn())
@@ -192,14 +257,15 @@ class WorkerPool:
             self.close(wait=False)
             raise
 
-    def _spawn(self) -> _Worker:
+    def _spawn(self, starts: int = 1) -> _Worker:
         parent_conn, child_conn = self._ctx.Pipe(duplex=True)
         with child_threads(self._threads):
             proc = self._ctx.Process(target=_worker_main, name="aecnav-worker",
                                      args=(child_conn, self.cfg, self.runner_factory, os.getpid()))
-            proc.start()
+            with _sigint_blocked():
+                proc.start()
         child_conn.close()  # the child holds its end; EOF on ours then means the child is gone
-        return _Worker(proc, parent_conn)
+        return _Worker(proc, parent_conn, starts=starts)
 
     @property
     def pids(self) -> list[int]:
@@ -255,12 +321,19 @@ class WorkerPool:
 
         waitables = [w.conn for w in self._workers] + [w.proc.sentinel for w in self._workers]
         wait(waitables, timeout)
-        for i, w in enumerate(list(self._workers)):
+        for w in list(self._workers):
             dead = self._drain(w, on_result)
+            i = self._workers.index(w)
             if dead:
-                self._workers[i] = self._replace(w, on_result)
+                new = self._replace(w, on_result)
+                if new is None:
+                    del self._workers[i]
+                else:
+                    self._workers[i] = new
             elif w.spec is not None and self.timeout_s is not None and time.monotonic() - w.started > self.timeout_s:
                 self._timeout(i, w, on_result)
+        if not self._workers:  # every start failed: say why, once
+            raise AecnavError(self._start_failure or "every worker process failed to start")
 
     def _drain(self, w: _Worker, on_result: Callable[[dict], None]) -> bool:
         """Handle every message waiting from ``w``; True when the worker is gone."""
@@ -273,23 +346,32 @@ class WorkerPool:
                 return True
             if kind == "ready":
                 w.ready = True
-            elif kind == "init_error":
-                raise AecnavError(payload)
+            elif kind == "init_error":  # its backends raised: a new process would fail the same way
+                self._start_failure = str(payload)
+                w.starts = MAX_STARTS
+                w.proc.join(_STOP_GRACE_S)  # it returns by itself after saying so
+                if w.proc.is_alive():
+                    _stop(w.proc, _STOP_GRACE_S)
+                return True
             elif kind == "result":
                 w.spec = None
                 on_result(payload)
         return not w.proc.is_alive()
 
-    def _replace(self, w: _Worker, on_result: Callable[[dict], None]) -> _Worker:
-        """A dead worker: record its episode as crashed (or fail the run if it never started)."""
+    def _replace(self, w: _Worker, on_result: Callable[[dict], None]) -> _Worker | None:
+        """A dead worker: record its episode as crashed and start another; one that died during
+        start-up is started again up to ``MAX_STARTS`` times, then its slot is given up (None)."""
         w.proc.join(5)
         how = signal_name(w.proc.exitcode)
         w.conn.close()
         if not w.ready:
-            raise AecnavError(
-                f"a worker process died during start-up ({how}), before it could run an episode "
-                "(out of memory? a crash while loading a backend?)"
-            )
+            if self._start_failure is None or w.starts < MAX_STARTS:
+                self._start_failure = (
+                    f"a worker process died during start-up ({how}), before it could run an episode "
+                    "(out of memory? a crash while loading a backend?)")
+            if w.starts >= MAX_STARTS:
+                return None
+            return self._spawn(starts=w.starts + 1)
         spec = w.spec
         if spec is not None:
             on_result(failed_result(
