@@ -438,6 +438,10 @@ def confusers_generate(
     api_key_env: str = typer.Option("OPENAI_API_KEY", "--api-key-env", help="environment variable holding the API key (unset = none)"),
     cache: Optional[Path] = typer.Option(None, "--cache", help="confuser cache file (default: configs/confusers.json)"),
     overwrite: bool = typer.Option(False, "--overwrite", help="replace targets already in the cache"),
+    proxy: Optional[str] = typer.Option(None, "--proxy", envvar="AECNAV_LLM_PROXY", help="http://HOST:PORT of a proxy to "
+                                        "tunnel an https --base-url through (http_proxy and its kin are ignored)"),
+    timeout: float = typer.Option(120.0, "--timeout", help="seconds one request may take in all (connecting: 10 s at "
+                                  "most, a silent server: 30 s); a server trickling its answer is given up on then"),
 ) -> None:
     """Ask an LLM for up to three visually similar categories per target and merge them into the cache."""
     import os
@@ -448,7 +452,8 @@ def confusers_generate(
         raise AecnavError(f"--provider {provider}: unknown; use 'openai-compatible' (any endpoint with /chat/completions)")
     names = [t.strip() for t in targets.split(",") if t.strip()]
     try:
-        generated = generate_confusers(names, base_url=base_url, model=model, api_key=os.environ.get(api_key_env))
+        generated = generate_confusers(names, base_url=base_url, model=model, api_key=os.environ.get(api_key_env),
+                                       timeout_s=timeout, proxy=proxy)
     except ValueError as exc:
         raise AecnavError(str(exc)) from None
     table, changed = merge_generated(generated, model=model, path=cache, overwrite=overwrite)

@@ -2,7 +2,10 @@
 an LLM and cached"; the paper used DeepSeek-V4-Flash).
 
 Any OpenAI-compatible ``/chat/completions`` endpoint works (OpenAI, DeepSeek, a local ollama or
-vLLM server); plain ``urllib``, no client package. Every answer is validated: a JSON object with a
+vLLM server); plain ``http.client``, no client package. The request goes to ``base_url`` itself: proxy
+variables (``http_proxy``, ``HTTPS_PROXY``, ...) are ignored, a proxy is used only when named (``--proxy``
+or ``AECNAV_LLM_PROXY``) and only for an https URL; no redirect is followed; connecting, each read and
+the whole request are bounded in time. Every answer is validated: a JSON object with a
 list of at most three category names per requested target, the target itself (and its plural)
 dropped, names normalised as the confuser table stores them. The results are merged into the
 cache file through :mod:`aecnav_cli.nav.confusers`.
@@ -10,12 +13,16 @@ cache file through :mod:`aecnav_cli.nav.confusers`.
 
 from __future__ import annotations
 
+import contextlib
+import http.client
 import ipaddress
 import json
 import re
-import urllib.error
+import socket
+import ssl
+import threading
+import time
 import urllib.parse
-import urllib.request
 from pathlib import Path
 
 from aecnav_cli.errors import AecnavError
@@ -92,39 +99,124 @@ def check_endpoint(base_url: str, api_key: str | None) -> None:
                                "(plain http is accepted only on loopback, e.g. http://127.0.0.1:11434/v1)")
 
 
-class _RefuseRedirects(urllib.request.HTTPRedirectHandler):
-    """No redirect is followed: the request carries the API key, and a redirect may lead anywhere."""
-
-    def redirect_request(self, req, fp, code, msg, headers, newurl):  # noqa: D102 (urllib's hook)
-        target = urllib.parse.urlsplit(urllib.parse.urljoin(req.full_url, newurl))
-        origin = f"{target.scheme}://{target.hostname}" + (f":{target.port}" if target.port else "")
-        raise ConfuserLLMError(f"{req.full_url} redirected (HTTP {code}) to {origin}; not followed, so the API key "
-                               "goes nowhere else: set --base-url to the address the server means")
-
-
-_OPENER = urllib.request.build_opener(_RefuseRedirects)
+CONNECT_TIMEOUT_S = 10.0
+"""Longest wait for the TCP (and TLS) connection, seconds."""
+READ_TIMEOUT_S = 30.0
+"""Longest wait for any one read: a server silent this long is given up on."""
+DEFAULT_TIMEOUT_S = 120.0
+"""Default bound on one whole request, seconds: connecting, sending and reading the whole answer. A
+server that trickles its answer byte by byte is given up on when it runs out (``--timeout``)."""
+PROXY_ENV = "AECNAV_LLM_PROXY"
+"""The environment variable that may name a proxy (``http://host:port``); ``http_proxy`` and its kin are ignored."""
 
 
-def _post_chat(base_url: str, model: str, api_key: str | None, messages: list[dict], timeout_s: float) -> str:
-    """POST one chat completion and return the first choice's message content (no redirects followed)."""
+def check_proxy(proxy: str | None, base_url: str) -> tuple[str, int] | None:
+    """``(host, port)`` of the proxy the user named, or None; refuses one for a non-https base URL
+    (a proxy would read the key in clear text) and one whose URL carries credentials."""
+    if not proxy:
+        return None
+    parts = urllib.parse.urlsplit(proxy if "://" in proxy else f"http://{proxy}")
+    if parts.scheme != "http" or not parts.hostname:
+        raise ConfuserLLMError(f"--proxy {scrub(proxy, [])}: expected http://HOST:PORT (the request to an https "
+                               "--base-url goes through it encrypted, as a CONNECT tunnel)")
+    if parts.username is not None or parts.password is not None:
+        raise ConfuserLLMError(f"--proxy {scrub(proxy, [])}: proxy credentials are not supported; use a proxy without them")
+    if urllib.parse.urlsplit(base_url).scheme != "https":
+        raise ConfuserLLMError(f"--proxy {scrub(proxy, [])} with --base-url {scrub(base_url, [])}: a proxy would see a plain "
+                               "http request, the API key included; use an https --base-url, or no proxy")
+    try:
+        port = parts.port or 8080
+    except ValueError:
+        raise ConfuserLLMError(f"--proxy {scrub(proxy, [])}: the port is not a number") from None
+    return parts.hostname, port
+
+
+def _abort(conn: http.client.HTTPConnection) -> None:
+    """End a request in flight (the total time ran out): a blocked read returns at once."""
+    sock = conn.sock
+    if sock is not None:
+        with contextlib.suppress(OSError):
+            sock.shutdown(socket.SHUT_RDWR)
+
+
+def _post(url: str, body: bytes, headers: dict[str, str], timeout_s: float,
+          proxy: tuple[str, int] | None) -> tuple[int, dict[str, str], bytes]:
+    """POST ``body`` to ``url`` with ``http.client``: no proxy from the environment, no redirect followed,
+    at most ``CONNECT_TIMEOUT_S`` to connect, ``READ_TIMEOUT_S`` per read and ``timeout_s`` in all.
+
+    Returns (status, headers, at most MAX_REPLY_BYTES + 1 bytes of body).
+    """
+    parts = urllib.parse.urlsplit(url)
+    https = parts.scheme == "https"
+    port = parts.port or (443 if https else 80)
+    connect_s, read_s = min(CONNECT_TIMEOUT_S, timeout_s), min(READ_TIMEOUT_S, timeout_s)
+    if https:
+        context = ssl.create_default_context()
+        if proxy is not None:
+            conn = http.client.HTTPSConnection(proxy[0], proxy[1], timeout=connect_s, context=context)
+            conn.set_tunnel(parts.hostname, port)
+        else:
+            conn = http.client.HTTPSConnection(parts.hostname, port, timeout=connect_s, context=context)
+    else:
+        conn = http.client.HTTPConnection(parts.hostname, port, timeout=connect_s)
+    timer = threading.Timer(timeout_s, _abort, args=(conn,))
+    timer.daemon = True
+    deadline = time.monotonic() + timeout_s
+    timer.start()
+    try:
+        conn.connect()
+        conn.sock.settimeout(read_s)
+        target = parts.path + (f"?{parts.query}" if parts.query else "")
+        conn.request("POST", target or "/", body=body, headers=headers)
+        resp = conn.getresponse()
+        chunks, size = [], 0
+        while size <= MAX_REPLY_BYTES:
+            if time.monotonic() > deadline:
+                raise TimeoutError("the total time ran out")
+            chunk = resp.read1(65536) if hasattr(resp, "read1") else resp.read(65536)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+        return resp.status, {k.lower(): v for k, v in resp.getheaders()}, b"".join(chunks)
+    except (OSError, http.client.HTTPException) as exc:
+        if time.monotonic() >= deadline - 0.05:
+            raise TimeoutError(f"no whole answer within {timeout_s:g} s") from None
+        if isinstance(exc, socket.timeout):
+            raise TimeoutError(f"connected, but no byte for {read_s:g} s" if conn.sock is not None
+                               else f"no connection within {connect_s:g} s") from None
+        raise
+    finally:
+        timer.cancel()
+        conn.close()
+
+
+def _post_chat(base_url: str, model: str, api_key: str | None, messages: list[dict], timeout_s: float,
+               proxy: str | None = None) -> str:
+    """POST one chat completion and return the first choice's message content (no redirects followed,
+    no proxy unless ``proxy`` names one, the whole request bounded by ``timeout_s``)."""
     check_endpoint(base_url, api_key)
+    via = check_proxy(proxy, base_url)
     url = base_url.rstrip("/") + "/chat/completions"
     body = json.dumps({"model": model, "messages": messages, "temperature": 0, "stream": False}).encode()
     headers = {"Content-Type": "application/json", "Accept": "application/json"}
     if api_key:
         headers["Authorization"] = f"Bearer {api_key}"
-    req = urllib.request.Request(url, data=body, headers=headers, method="POST")
     try:
-        with _OPENER.open(req, timeout=timeout_s) as resp:
-            raw = resp.read(MAX_REPLY_BYTES + 1)
-        if len(raw) > MAX_REPLY_BYTES:
-            raise ConfuserLLMError(f"{url} answered more than {MAX_REPLY_BYTES // 1024} KiB; is this a chat-completions endpoint?")
-    except urllib.error.HTTPError as e:
-        detail = " ".join(e.read(300).decode("utf-8", "replace").split())
-        raise ConfuserLLMError(f"{url} answered HTTP {e.code} ({detail or e.reason}); check --base-url, --model and the API key") from None
-    except (urllib.error.URLError, TimeoutError, OSError) as e:
-        reason = getattr(e, "reason", e)
+        status, reply_headers, raw = _post(url, body, headers, timeout_s, via)
+    except (TimeoutError, OSError, http.client.HTTPException) as e:
+        reason = getattr(e, "reason", None) or str(e) or type(e).__name__
         raise ConfuserLLMError(f"cannot reach {url} ({reason}); is the server running and the URL right?") from None
+    if 300 <= status < 400:
+        target = urllib.parse.urlsplit(urllib.parse.urljoin(url, reply_headers.get("location", "")))
+        origin = f"{target.scheme}://{target.hostname}" + (f":{target.port}" if target.port else "")
+        raise ConfuserLLMError(f"{url} redirected (HTTP {status}) to {origin}; not followed, so the API key "
+                               "goes nowhere else: set --base-url to the address the server means")
+    if status >= 400:
+        detail = " ".join(raw[:300].decode("utf-8", "replace").split())
+        raise ConfuserLLMError(f"{url} answered HTTP {status} ({detail or 'no detail'}); check --base-url, --model and the API key")
+    if len(raw) > MAX_REPLY_BYTES:
+        raise ConfuserLLMError(f"{url} answered more than {MAX_REPLY_BYTES // 1024} KiB; is this a chat-completions endpoint?")
     try:
         content = json.loads(raw)["choices"][0]["message"]["content"]
     except (ValueError, KeyError, IndexError, TypeError):
@@ -178,7 +270,8 @@ def validate_answer(targets: list[str], data: dict) -> dict[str, list[str]]:
 
 
 def generate_confusers(
-    targets: list[str], *, base_url: str, model: str, api_key: str | None, timeout_s: float = 60
+    targets: list[str], *, base_url: str, model: str, api_key: str | None, timeout_s: float = DEFAULT_TIMEOUT_S,
+    proxy: str | None = None,
 ) -> dict[str, list[str]]:
     """Ask an OpenAI-compatible endpoint for up to three confusers per target.
 
@@ -188,7 +281,10 @@ def generate_confusers(
             (``https://api.deepseek.com/v1``, ``http://localhost:11434/v1`` for ollama).
         model: the model name the endpoint expects.
         api_key: sent as ``Authorization: Bearer``; None sends no header (local servers).
-        timeout_s: per-request timeout.
+        timeout_s: the bound on each whole request (connect, send, read the answer), seconds; a
+            connection also gives up after ``CONNECT_TIMEOUT_S`` and a silence after ``READ_TIMEOUT_S``.
+        proxy: ``http://host:port`` of a proxy to tunnel through (https base URLs only); None: no proxy,
+            whatever ``http_proxy`` and its kin say.
 
     Returns:
         target (as given) -> normalised confuser names (at most three, never the target).
@@ -197,6 +293,10 @@ def generate_confusers(
         ConfuserLLMError: unreachable endpoint, HTTP error, or an answer that fails validation.
         ValueError: no targets.
     """
+    import math
+
+    if not (isinstance(timeout_s, (int, float)) and math.isfinite(timeout_s) and 0 < timeout_s <= 3600):
+        raise ConfuserLLMError(f"--timeout {timeout_s!r}: expected seconds in (0, 3600]")
     wanted = [t.strip() for t in targets if t and t.strip()]
     if not wanted:
         raise ValueError("generate_confusers: no target names given (e.g. --targets 'chair,coffee machine')")
@@ -205,7 +305,7 @@ def generate_confusers(
         for i in range(0, len(wanted), BATCH):
             chunk = wanted[i : i + BATCH]
             messages = [{"role": "system", "content": SYSTEM_PROMPT}, {"role": "user", "content": _user_prompt(chunk)}]
-            content = _post_chat(base_url, model, api_key, messages, timeout_s)
+            content = _post_chat(base_url, model, api_key, messages, timeout_s, proxy)
             result.update(validate_answer(chunk, _json_object(content)))
     except ConfuserLLMError as exc:  # a server may echo the key (an error body, a URL): never show it
         raise ConfuserLLMError(scrub(exc, [api_key or ""])) from None
