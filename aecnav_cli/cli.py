@@ -90,7 +90,7 @@ def plugins(
         if options:
             row["options"] = {
                 name: {
-                    "type": _type_name(field.annotation, field.metadata),
+                    "type": _type_name(field.annotation, field.metadata, name, field),
                     "default": _plain(field.get_default(call_default_factory=True)),
                     "description": field.description,
                 }
@@ -139,10 +139,12 @@ def plugins(
             console.print(sub)
 
 
-def _type_name(annotation, metadata=()) -> str:
+def _type_name(annotation, metadata=(), name=None, field=None) -> str:
+    from aecnav_cli.bounds import added_range
     from aecnav_cli.plugin_types import type_name
 
-    return type_name(annotation, metadata)
+    added = added_range(name, field) if name is not None else ""  # the sane range where the model sets none
+    return type_name(annotation, metadata) + (f", {added}" if added else "")
 
 
 def _plain(value):

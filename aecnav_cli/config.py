@@ -15,6 +15,7 @@ from typing import Any, Iterable, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from aecnav_cli.bounds import NAMED, out_of_range
 from aecnav_cli.errors import ConfigError
 from aecnav_cli.nav.params import NavConfig
 from aecnav_cli.plugins import Registry, get_registry, suggest
@@ -30,7 +31,8 @@ class RunSection(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     episodes: int | None = Field(None, ge=1, description="run the first N episodes of the world's set; null = all")
-    workers: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1, description="parallel worker processes (default: the number of cores)")
+    workers: int = Field(default_factory=lambda: min(os.cpu_count() or 1, int(NAMED["workers"][0])), ge=1,
+                         description="parallel worker processes (default: the number of cores)")
     executor: Literal["local", "ray"] = Field("local", description="local worker processes, or a Ray cluster")
     ray_address: str | None = Field(None, description="Ray cluster address for executor=ray (null = start a local Ray)")
     seed: int = Field(0, description="seed of every per-episode random stream (mixed with the episode id)")
@@ -128,7 +130,7 @@ def _validate(model: type[BaseModel], data: Any, prefix: str) -> BaseModel:
     if not isinstance(data, dict):
         raise ConfigError(f"{prefix}: expected a mapping, got {type(data).__name__}")
     try:
-        return model.model_validate(data)
+        validated = model.model_validate(data)
     except RecursionError:  # only reachable with data that did not come through safeyaml
         raise ConfigError(f"{prefix}: nested too deeply") from None
     except ValidationError as exc:
@@ -137,6 +139,10 @@ def _validate(model: type[BaseModel], data: Any, prefix: str) -> BaseModel:
         if len(errors) > 1:
             msg += f" (and {len(errors) - 1} more)"
         raise ConfigError(msg) from None
+    problem = out_of_range(validated, prefix)  # the sane range of every number, also where the model sets none
+    if problem:
+        raise ConfigError(one_line(problem))
+    return validated
 
 
 def build_config(data: dict[str, Any], registry: Registry | None = None) -> RunConfig:

@@ -50,14 +50,21 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def allowed_values(field: FieldInfo) -> str:
-    """The bounds (``ge``, ``gt``, ``le``, ``lt``) and ``Literal`` choices a field enforces, in words."""
+def allowed_values(field: FieldInfo, name: str | None = None) -> str:
+    """The bounds (``ge``, ``gt``, ``le``, ``lt``) and ``Literal`` choices a field enforces, in words;
+    with the field's ``name``, also the sane range :mod:`aecnav_cli.bounds` adds where the model sets none."""
     parts = []
     for meta in field.metadata:
         for attr, sign in (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")):
             bound = getattr(meta, attr, None)
             if bound is not None:
                 parts.append(f"{sign} {bound}")
+    if name is not None:
+        from aecnav_cli.bounds import added_range
+
+        added = added_range(name, field)
+        if added:
+            parts.append(added)
     choices = _literal_choices(field.annotation)
     if choices:
         parts.append("one of: " + ", ".join(str(c) for c in choices))
@@ -85,7 +92,7 @@ def model_fields(model: BaseModel, prefix: str) -> Iterator[FieldRow]:
             yield from model_fields(value, path)
             continue
         default = _plain(field.get_default(call_default_factory=True))
-        yield FieldRow(path, _plain(value), description, default, allowed_values(field))
+        yield FieldRow(path, _plain(value), description, default, allowed_values(field, name))
 
 
 def config_fields(cfg: Any) -> Iterator[FieldRow]:

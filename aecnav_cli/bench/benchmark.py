@@ -33,11 +33,15 @@ def list_episodes(cfg: Any, registry: Any = None) -> list[EpisodeSpec]:
         from aecnav_cli.plugins import get_registry
 
         registry = get_registry()
-    world = registry.create(cfg.world_kind, cfg.world)
     try:
-        specs = list(world.episodes())
-    finally:
-        world.close()
+        world = registry.create(cfg.world_kind, cfg.world)
+        try:
+            specs = list(world.episodes())
+        finally:
+            world.close()
+    except ValueError as exc:  # settings in range that still leave no world (an agent too big for every house)
+        raise AecnavError(f"{cfg.world_kind} {cfg.world.type} cannot make its episodes with these settings: "
+                          f"{' '.join(str(exc).split())[:300]}; check them with aecnav config show --explain") from exc
     n = cfg.run.episodes
     return specs[:n] if n is not None else specs
 

@@ -1,7 +1,8 @@
 """Field checks of the ObjectNav json.gz layout: each failure is one line naming file, episode and field.
 
-The checks cover what the reader and the worlds use: types, lengths, finiteness. Everything else
-of a record is passed through untouched. Imports numpy only.
+The checks cover what the reader and the worlds use: types, lengths, finiteness and sane ranges
+(coordinates and distances within :data:`MAX_COORD_M`, never a boolean). Everything else of a record is
+passed through untouched. Imports numpy only.
 """
 
 from __future__ import annotations
@@ -17,6 +18,9 @@ from aecnav_cli.errors import EpisodeFileError
 
 MAX_VIEW_POINTS = 1_000_000
 """More view points than this in one goal is not a real file (and would only cost memory)."""
+MAX_COORD_M = 5_000.0
+"""Largest magnitude of a coordinate, a radius or a distance in an episode file, metres: a building,
+or a campus, is a few kilometres at most; 1e20 is a typo or an attack, and overflows the maps."""
 
 
 def problem(path: Path, where: str, field: str, what: str) -> EpisodeFileError:
@@ -50,15 +54,26 @@ def need_id(value: Any, path: Path, where: str, field: str) -> Any:
 
 
 def need_vector(value: Any, n: int, path: Path, where: str, field: str) -> list[float]:
-    """A list of ``n`` finite numbers."""
+    """A list of ``n`` finite numbers (not booleans), each within +-MAX_COORD_M."""
     if not isinstance(value, list) or len(value) != n:
         raise problem(path, where, field, f"must be a list of {n} numbers, got {short(value)}")
     out = []
     for v in value:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise problem(path, where, field, f"must hold {n} finite numbers, got {short(value)}")
+        if abs(v) > MAX_COORD_M:
+            raise problem(path, where, field, f"holds {short(v)}, outside +-{MAX_COORD_M:g} m (a few kilometres); "
+                          "is the file in metres?")
         out.append(float(v))
     return out
+
+
+def need_distance(value: Any, path: Path, where: str, field: str) -> float:
+    """A finite number (not a boolean) in [0, MAX_COORD_M]."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or not 0 <= value <= MAX_COORD_M:
+        raise problem(path, where, field, f"must be a finite number in [0, {MAX_COORD_M:g}] m (a distance), got {short(value)}")
+    return float(value)
 
 
 def need_rotation(value: Any, path: Path, where: str, field: str) -> list[float]:
@@ -95,7 +110,9 @@ def check_episode(d: Any, i: int, path: Path) -> str:
     if d.get("start_rotation") is not None:
         need_rotation(d["start_rotation"], path, where, "start_rotation")
     if d.get("info") is not None:
-        need_mapping(d["info"], path, where, "info")
+        info = need_mapping(d["info"], path, where, "info")
+        if info.get("geodesic_distance") is not None:  # SPL's shortest path
+            need_distance(info["geodesic_distance"], path, where, "info.geodesic_distance")
     if d.get("goals") is not None:
         need_list(d["goals"], path, where, "goals")
     children = d.get("children_object_categories")
@@ -109,6 +126,11 @@ def _number(v: Any) -> bool:
     return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
 
 
+def _plain_numbers(rows: list) -> bool:
+    """Every item of every row is an int or a float, never a bool (numpy would read True as 1.0)."""
+    return all(type(c) in (int, float) for row in rows for c in row)
+
+
 def view_point_arrays(vps: list, path: Path, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
     """A goal's ``view_points`` as arrays, Habitat frame: positions (V, 3) m, rotations (V, 4) [x, y, z, w]
     (identity where absent), iou (V,) (0 where absent) and, when every view point has one (OVON), radius (V,) m.
@@ -119,13 +141,19 @@ def view_point_arrays(vps: list, path: Path, where: str) -> tuple[np.ndarray, np
         raise problem(path, where, "view_points", f"has {len(vps)} entries (at most {MAX_VIEW_POINTS})")
     try:
         states = [v["agent_state"] for v in vps]
-        pts = np.array([s["position"] for s in states], dtype=float).reshape(len(vps), 3)
-        rots = np.array([s.get("rotation") or [0, 0, 0, 1] for s in states], dtype=float).reshape(len(vps), 4)
-        iou = np.array([v.get("iou") or 0.0 for v in vps], dtype=float).reshape(len(vps))
+        positions = [s["position"] for s in states]
+        rotations = [s.get("rotation") or [0, 0, 0, 1] for s in states]
+        ious = [v.get("iou") or 0.0 for v in vps]
+        pts = np.array(positions, dtype=float).reshape(len(vps), 3)
+        rots = np.array(rotations, dtype=float).reshape(len(vps), 4)
+        iou = np.array(ious, dtype=float).reshape(len(vps))
         radii = [v.get("radius") for v in vps]
         radius = np.array(radii, dtype=float) if vps and all(_number(r) for r in radii) else None
         if (np.isfinite(pts).all() and np.isfinite(rots).all() and np.isfinite(iou).all()
-                and (len(vps) == 0 or (rots * rots).sum(1).min() > 1e-12)):
+                and (len(vps) == 0 or ((rots * rots).sum(1).min() > 1e-12 and np.abs(pts).max() <= MAX_COORD_M
+                                       and np.abs(rots).max() <= MAX_COORD_M))
+                and (radius is None or ((radius >= 0) & (radius <= MAX_COORD_M)).all())
+                and _plain_numbers(positions) and _plain_numbers(rotations) and _plain_numbers([ious])):
             return pts, rots, iou, radius
     except (TypeError, KeyError, ValueError, AttributeError):
         pass
@@ -138,6 +166,8 @@ def view_point_arrays(vps: list, path: Path, where: str) -> tuple[np.ndarray, np
             need_rotation(state["rotation"], path, where, f"{f}.agent_state.rotation")
         if v.get("iou") is not None and not _number(v["iou"]):
             raise problem(path, where, f"{f}.iou", f"must be a finite number, got {short(v['iou'])}")
+        if _number(v.get("radius")):
+            need_distance(v["radius"], path, where, f"{f}.radius")
     raise problem(path, where, "view_points", "cannot be read as positions and rotations")
 
 
@@ -157,6 +187,6 @@ def check_goal(d: Any, key: str, j: int, path: Path) -> str:
     if d.get("view_points") is not None:
         need_list(d["view_points"], path, where, "view_points")
     radius = d.get("radius")
-    if radius is not None and (isinstance(radius, bool) or not isinstance(radius, (int, float)) or not math.isfinite(radius)):
-        raise problem(path, where, "radius", f"must be a finite number or null, got {short(radius)}")
+    if radius is not None:
+        need_distance(radius, path, where, "radius")
     return where
