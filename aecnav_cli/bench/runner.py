@@ -215,7 +215,7 @@ class EpisodeRunner:
         agent.reset(spec.object_category, seed)
         start_len = {k: len(v) for k, v in _timings(agent).items()}  # works whether reset clears them or not
         gate = getattr(agent, "gate", None)
-        gate0 = (getattr(gate, "calls", 0), getattr(gate, "skips", 0))
+        gate0 = (getattr(gate, "calls", 0), getattr(gate, "skips", 0), getattr(gate, "capped", 0))
         frames = _FrameRecorder(Path(record_frames)) if record_frames is not None else None
         steplog = None
         if recording_dir is not None:
@@ -256,6 +256,7 @@ class EpisodeRunner:
             "stage_ms": stage_ms,
             "gate_calls": int(getattr(gate, "calls", 0)) - gate0[0],
             "gate_skips": int(getattr(gate, "skips", 0)) - gate0[1],
+            "detections_capped": int(getattr(gate, "capped", 0)) - gate0[2],  # nav.perception.MAX_DETECTIONS_PER_FRAME
             "failure_cause": failure_cause(
                 success=success, stopped=loop["stopped"], saw_target=loop["saw_target"],
                 committed=loop["committed"], positions=loop["positions"], last_reason=reason,

@@ -19,6 +19,15 @@ from aecnav_cli.kinds import Detection, Detector, Encoder, Features, Observation
 from aecnav_cli.nav.params import GateConfig
 
 
+MAX_DETECTIONS_PER_FRAME = 100
+"""Most detections of one frame the method takes from a detector (the real ones return 20 by default);
+the rest, lowest scores first, are dropped and counted (``detections_capped`` of the episode record),
+so a backend that returns thousands cannot stall an episode."""
+MAX_MASK_FRAMES = 16
+"""Most mask area of one frame's detections, in whole frames (16 full-frame masks); beyond it the
+lower-scored detections are dropped and counted like those past the count cap."""
+
+
 class Gate:
     """Open the detector when sigma_patch > tau_gate (Sec. III-A); count the frames it stays shut.
 
@@ -32,11 +41,14 @@ class Gate:
         """Frames the gate was asked about."""
         self.skips = 0
         """Frames on which the detector was skipped."""
+        self.capped = 0
+        """Detections dropped by :func:`cap_detections` (too many, or too much mask area, in one frame)."""
 
     def reset(self) -> None:
         """Zero the counters (the agent does this per episode)."""
         self.calls = 0
         self.skips = 0
+        self.capped = 0
 
     def is_open(self, features: Features) -> bool:
         """True when the detector should run on this frame; counts the call and any skip."""
@@ -75,6 +87,24 @@ def check_detections(detections: list[Detection], obs: Observation, backend: str
             if not (isinstance(s, (int, float, np.floating)) and 0.0 <= float(s) <= 1.0):
                 raise ValueError(f"{backend}: detection {i} {name}={s!r} is not a number in [0, 1]")
     return detections
+
+
+def cap_detections(detections: list[Detection], n_pixels: int, max_count: int = MAX_DETECTIONS_PER_FRAME,
+                   max_mask_frames: float = MAX_MASK_FRAMES) -> tuple[list[Detection], int]:
+    """At most ``max_count`` detections, of at most ``max_mask_frames * n_pixels`` mask pixels in all:
+    the best scored (max of goal and confuser score) kept, in their original order; returns (kept, n dropped)."""
+    if len(detections) <= min(max_count, max_mask_frames):
+        return detections, 0  # the usual case: few enough that even full-frame masks fit
+    scores = np.array([max(float(d.goal_score), float(d.confuser_score)) for d in detections])
+    order = np.argsort(-scores, kind="stable")[:max_count]
+    budget, keep = max_mask_frames * n_pixels, []
+    for i in order:  # at most max_count masks: best first, each while its area still fits
+        area = int(np.count_nonzero(detections[i].mask))
+        if area <= budget:
+            keep.append(int(i))
+            budget -= area
+    keep.sort()
+    return [detections[i] for i in keep], len(detections) - len(keep)
 
 
 def check_features(features: Features, backend: str = "encoder") -> Features:
@@ -124,4 +154,7 @@ def perceive(obs: Observation, encoder: Encoder, detector: Detector, gate: Gate)
     features = check_features(encoder.encode(obs), getattr(encoder, "backend_name", None) or type(encoder).__name__)
     gate_open = gate.is_open(features)
     detections = check_detections(detector.detect(obs, features), obs, type(detector).__name__) if gate_open else []
+    detections, dropped = cap_detections(detections, int(obs.depth_m.size))
+    if dropped:
+        gate.capped = getattr(gate, "capped", 0) + dropped
     return Perception(features, detections, gate_open)

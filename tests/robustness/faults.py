@@ -153,6 +153,30 @@ class FaultyOracleSettings(OracleEncoderSettings):
     nan_seed: int | None = Field(None, description="the episode seed whose frames get NaN scores")
 
 
+class FloodSettings(F.FakeSettings):
+    n_detections: int = Field(3000, ge=0, description="full-frame detections returned per call")
+
+
+class FloodDetector(F.FakeDetector):
+    """A detector that returns ``n_detections`` full-frame detections on every frame (a broken backend)."""
+
+    def __init__(self, settings: FloodSettings) -> None:
+        super().__init__(settings)
+        self.n = settings.n_detections
+        self.calls = 0
+
+    def reset(self, goal, confusers, seed) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def detect(self, obs, features):
+        from aecnav_cli.kinds import Detection
+
+        self.calls += 1
+        full = np.ones(obs.depth_m.shape, dtype=bool)  # one array shared by all: the cost is the method's
+        scores = self.rng.uniform(size=(self.n, 2))
+        return [Detection(full, float(g), float(c)) for g, c in scores]
+
+
 # -- registration ------------------------------------------------------------------------------
 
 _HERE = "tests.robustness.faults"
@@ -163,6 +187,8 @@ def register_backends(register):
     register("sim", "faulty", settings=FaultySimSettings, factory=f"{_HERE}:FaultyWorld", description="fake world with one faulty episode")
     register("encoder", "faulty", settings=FaultyEncoderSettings, factory=f"{_HERE}:FaultyEncoder", description="fake encoder, NaN in one episode")
     register("detector", "fake", settings=F.FakeSettings, factory="tests.bench.bench_fakes:FakeDetector", description="fake")
+    register("detector", "flood", settings=FloodSettings, factory=f"{_HERE}:FloodDetector",
+             description="thousands of full-frame detections per frame")
     register("sim", "faulty-procedural", settings=FaultyProceduralSettings, factory=f"{_HERE}_real:FaultyProceduralWorld",
              description="the embedded world with one faulty episode")
     register("encoder", "faulty-oracle", settings=FaultyOracleSettings, factory=f"{_HERE}_real:FaultyOracleEncoder",
