@@ -33,12 +33,28 @@ from aecnav_plugins.encoders.oracle.settings import OracleEncoderSettings
 from aecnav_plugins.sims.procedural.settings import ProceduralSettings
 from tests.bench import bench_fakes as F
 
-Fault = Literal["none", "raise", "hang", "segfault"]
+Fault = Literal["none", "raise", "hang", "segfault", "fill", "remove"]
 _FAULT_AT_STEP = 2
 
 
-def inject(fault: str, episode_id: str) -> None:
-    """Misbehave now, as ``fault`` says."""
+def inject(fault: str, episode_id: str, path: str = "") -> None:
+    """Misbehave now, as ``fault`` says (``fill``: write ``path`` until the disk is full; ``remove``:
+    delete the folder ``path``, as a user's ``rm -r`` of the results during a run would)."""
+    if fault == "fill":
+        import errno
+
+        with open(path, "ab", buffering=0) as f:
+            for chunk in (65536, 4096, 1):  # to the last byte: whatever space was freed is taken again
+                try:
+                    for _ in range((4 << 30) // chunk):  # at most 4 GiB: a test's tmpfs fills long before
+                        f.write(b"\0" * chunk)
+                except OSError as exc:
+                    if exc.errno != errno.ENOSPC:
+                        raise
+    if fault == "remove":
+        import shutil
+
+        shutil.rmtree(path, ignore_errors=True)
     if fault == "raise":
         raise RuntimeError(f"injected fault in {episode_id}")
     if fault == "hang":
@@ -57,7 +73,8 @@ class _FaultMixin:
         self.fault_settings = settings
 
     def reset(self, episode, seed):
-        self._armed = episode.episode_id == self.fault_settings.fault_episode
+        self._armed = episode.episode_id == self.fault_settings.fault_episode or getattr(self, "_filling", False)
+        self._filling = self._armed and self.fault_settings.fault == "fill"  # a full disk stays full
         self._episode_id = episode.episode_id
         self._n_act = 0
         return super().reset(episode, seed)
@@ -65,7 +82,7 @@ class _FaultMixin:
     def act(self, command):
         self._n_act += 1
         if self._armed and self._n_act == _FAULT_AT_STEP:
-            inject(self.fault_settings.fault, self._episode_id)
+            inject(self.fault_settings.fault, self._episode_id, self.fault_settings.fault_path)
         return super().act(command)
 
 
@@ -75,6 +92,7 @@ class _FaultMixin:
 class FaultySimSettings(F.FakeSimSettings):
     fault: Fault = Field("none", description="what goes wrong in fault_episode")
     fault_episode: str = Field("", description="the episode that goes wrong")
+    fault_path: str = Field("", description="the file a 'fill' fault writes, the folder a 'remove' fault deletes")
     repeat_ids: bool = Field(False, description="list every episode twice (a broken episode set)")
     broken_in_workers: bool = Field(False, description="cannot be built in a worker process (lists fine in the parent)")
 
@@ -146,6 +164,7 @@ class PerceivingAgent(F.FakeAgent):
 class FaultyProceduralSettings(ProceduralSettings):
     fault: Fault = Field("none", description="what goes wrong in fault_episode")
     fault_episode: str = Field("", description="the episode that goes wrong")
+    fault_path: str = Field("", description="the file a 'fill' fault writes, the folder a 'remove' fault deletes")
     broken_in_workers: bool = Field(False, description="cannot be built in a worker process (lists fine in the parent)")
 
 
