@@ -128,9 +128,7 @@ def _worker_main(conn: Any, cfg: Any, runner_factory: Callable[[Any], Any], pare
     """
     global _finished
     _die_with_parent(parent_pid)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if hasattr(signal, "pthread_sigmask"):  # blocked by the parent while it started us (see _sigint_blocked)
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # (ignored already since the parent started us: _sigint_ignored)
     if hasattr(signal, "SIGTERM"):
         signal.signal(signal.SIGTERM, _on_sigterm)
     try:
@@ -179,19 +177,20 @@ def _worker_main(conn: Any, cfg: Any, runner_factory: Callable[[Any], Any], pare
 
 
 @contextlib.contextmanager
-def _sigint_blocked() -> Iterator[None]:
-    """Block SIGINT in this thread while a worker is started: the child inherits the blocked mask
-    through fork and exec, so a Ctrl-C during its interpreter's start-up (before it ignores SIGINT)
-    stays pending and is then discarded, instead of a KeyboardInterrupt traceback from a worker.
-    The parent's own Ctrl-C is only delayed until the start returns."""
-    if not hasattr(signal, "pthread_sigmask"):
+def _sigint_ignored() -> Iterator[None]:
+    """Ignore SIGINT in this process while a worker is started: an ignored signal stays ignored
+    through fork and exec (a handler or a blocked mask does not: spawn resets both), so a Ctrl-C
+    while the worker's interpreter starts, before it ignores SIGINT itself, cannot print a
+    KeyboardInterrupt traceback there. (A Ctrl-C in the few milliseconds of a start is lost for the
+    parent too; the next one is not.) Only the main thread may change it; elsewhere this does nothing."""
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        signal.signal(signal.SIGINT, previous)
 
 
 # --------------------------------------------------------------------------------------------
@@ -262,7 +261,7 @@ class WorkerPool:
         with child_threads(self._threads):
             proc = self._ctx.Process(target=_worker_main, name="aecnav-worker",
                                      args=(child_conn, self.cfg, self.runner_factory, os.getpid()))
-            with _sigint_blocked():
+            with _sigint_ignored():
                 proc.start()
         child_conn.close()  # the child holds its end; EOF on ours then means the child is gone
         return _Worker(proc, parent_conn, starts=starts)

@@ -172,6 +172,33 @@ class FaultyOracleSettings(OracleEncoderSettings):
     nan_seed: int | None = Field(None, description="the episode seed whose frames get NaN scores")
 
 
+class StartupSettings(F.FakeSettings):
+    trust_remote_code: bool = Field(False, description="allow the (pretend) remote code")
+    needs_trust: bool = Field(False, description="refuse to build without trust_remote_code, as c-radio-v4 does")
+    start_sleep_s: float = Field(0.0, ge=0, le=60, description="seconds a worker takes to build it")
+    atexit_sleep_s: float = Field(0.0, ge=0, le=60, description="seconds an atexit callback of the worker takes "
+                                  "(a library flushing at exit), registered before it refuses")
+
+
+class StartupEncoder(F.FakeEncoder):
+    """The fake encoder, slow to build in a worker, or refusing without ``--trust-remote-code``."""
+
+    def __init__(self, settings: StartupSettings) -> None:
+        import multiprocessing
+
+        from aecnav_cli.trust import require_trust
+
+        if settings.atexit_sleep_s and multiprocessing.parent_process() is not None:
+            import atexit
+
+            atexit.register(time.sleep, settings.atexit_sleep_s)
+        if settings.needs_trust:
+            require_trust(settings, "encoder startup", "it would run hubconf.py of a pretend repository")
+        if multiprocessing.parent_process() is not None:
+            time.sleep(settings.start_sleep_s)
+        super().__init__(settings)
+
+
 class FloodSettings(F.FakeSettings):
     n_detections: int = Field(3000, ge=0, description="full-frame detections returned per call")
 
@@ -206,6 +233,8 @@ def register_backends(register):
     register("sim", "faulty", settings=FaultySimSettings, factory=f"{_HERE}:FaultyWorld", description="fake world with one faulty episode")
     register("encoder", "faulty", settings=FaultyEncoderSettings, factory=f"{_HERE}:FaultyEncoder", description="fake encoder, NaN in one episode")
     register("detector", "fake", settings=F.FakeSettings, factory="tests.bench.bench_fakes:FakeDetector", description="fake")
+    register("encoder", "startup", settings=StartupSettings, factory=f"{_HERE}:StartupEncoder",
+             description="fake encoder: slow to start, or needing --trust-remote-code")
     register("detector", "flood", settings=FloodSettings, factory=f"{_HERE}:FloodDetector",
              description="thousands of full-frame detections per frame")
     register("sim", "faulty-procedural", settings=FaultyProceduralSettings, factory=f"{_HERE}_real:FaultyProceduralWorld",
@@ -245,6 +274,17 @@ def make_runner(cfg):
 def hanging_runner(cfg):
     """A runner factory that never finishes building (a backend stuck while it loads)."""
     time.sleep(3600)
+
+
+def dying_once_runner(cfg):
+    """A runner factory whose first worker (the one that creates $AECNAV_TEST_DIE_ONCE) is killed
+    while it starts up; every other worker starts normally."""
+    try:
+        fd = os.open(os.environ["AECNAV_TEST_DIE_ONCE"], os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return make_runner(cfg)
+    os.close(fd)
+    os.kill(os.getpid(), signal.SIGKILL)
 
 
 def dying_runner(cfg):
