@@ -150,8 +150,8 @@ def view_point_arrays(vps: list, path: Path, where: str) -> tuple[np.ndarray, np
         radii = [v.get("radius") for v in vps]
         radius = np.array(radii, dtype=float) if vps and all(_number(r) for r in radii) else None
         if (np.isfinite(pts).all() and np.isfinite(rots).all() and np.isfinite(iou).all()
-                and (len(vps) == 0 or ((rots * rots).sum(1).min() > 1e-12 and np.abs(pts).max() <= MAX_COORD_M
-                                       and np.abs(rots).max() <= MAX_COORD_M))
+                and (len(vps) == 0 or (np.abs(pts).max() <= MAX_COORD_M and np.abs(rots).max() <= MAX_COORD_M
+                                       and (rots * rots).sum(1).min() > 1e-12))
                 and (radius is None or ((radius >= 0) & (radius <= MAX_COORD_M)).all())
                 and _plain_numbers(positions) and _plain_numbers(rotations) and _plain_numbers([ious])):
             return pts, rots, iou, radius
