@@ -242,7 +242,8 @@ def run(
     """Run the configured episodes and print SR, SPL, soft SPL, DTG, steps, latency per stage, failure causes.
 
     Exit code 0 when every episode ran, 1 when some ended in an error (the first is printed), 2 when
-    the run could not start or was refused, 130 when interrupted (Ctrl-C).
+    the run could not start or was refused, 3 when the disk is full, 4 when the results folder cannot
+    be written (read-only), 5 when it vanished, 130 when interrupted (Ctrl-C); docs/exit-codes.md.
     """
     from aecnav_cli.bench.benchmark import default_out_dir, format_summary_table, run_benchmark
     from aecnav_cli.bench.progress import benchmark_progress

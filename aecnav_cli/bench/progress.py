@@ -65,7 +65,9 @@ def ablation_progress(console: Any = None) -> Iterator[Any]:
         def callback(name: str, done: int, total: int, result: dict | None) -> None:
             if name not in tasks:
                 tallies[name] = _Tally()
-                tasks[name] = bar.add_task(name, total=total, sr="-")
+                from rich.markup import escape
+
+                tasks[name] = bar.add_task(escape(name), total=total, sr="-")  # a variant name is text, not markup
             bar.update(tasks[name], completed=done, total=total, sr=tallies[name].add(result))
 
         yield callback

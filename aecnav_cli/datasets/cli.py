@@ -12,6 +12,7 @@ from typing import List, Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 datasets_app = typer.Typer(help="ObjectNav episode datasets (HM3D-v2, MP3D, HM3D-OVON, generated sets).", no_args_is_help=True)
@@ -50,7 +51,8 @@ def inspect(
             _console.print(f"scene files: looked for under {report.scenes_dir}", highlight=False)
         for s in report.splits:
             for sid, p in s.missing_scenes[:_SHOWN]:
-                _console.print(f"[red]missing[/red] {s.split}: {sid} (no {p})", highlight=False)
+                _console.print(f"[red]missing[/red] {escape(str(s.split))}: {escape(str(sid))} (no {escape(str(p))})",
+                               highlight=False)  # ids and paths come from the file: text, not markup
             if len(s.missing_scenes) > _SHOWN:
                 _console.print(f"[red]missing[/red] {s.split}: ... and {len(s.missing_scenes) - _SHOWN} more", highlight=False)
     if report.missing:
