@@ -278,3 +278,26 @@ def test_the_issues_coordinates_are_refused(tmp_path, value):
     data["goals_by_category"]["TEEsavR23oF.basis.glb_chair"][0]["view_points"][0]["agent_state"]["position"][2] = value
     with pytest.raises(AecnavError, match=r"view_points\[0\]"):
         read_objectnav(official.dump(tmp_path / "v.json.gz", data))
+
+
+def test_config_show_explain_and_plugins_options_show_the_ranges(monkeypatch, capsys):
+    import json
+    import sys
+
+    from aecnav_cli import cli
+
+    root = Path(__file__).resolve().parents[2]
+    monkeypatch.setattr(sys, "argv", ["aecnav", "config", "show", str(root / "configs" / "default.yaml"), "--explain"])
+    with pytest.raises(SystemExit) as info:
+        cli.main()
+    assert not info.value.code
+    lines = {ln.split(":")[0].strip(): ln for ln in capsys.readouterr().out.splitlines()}
+    for key, shown in {"forward_step_m": "> 0.0; <= 5", "depth_max": "<= 500", "workers": ">= 1; <= 512",
+                       "min_pixels_frac": "<= 1", "truth_stride": "<= 4096", "seed": "<= 9223372036854775807"}.items():
+        assert shown in lines[key], lines[key]
+    monkeypatch.setattr(sys, "argv", ["aecnav", "plugins", "--json", "--options"])
+    with pytest.raises(SystemExit) as info:
+        cli.main()
+    rows = json.loads(capsys.readouterr().out)
+    proc = next(r for r in rows if r["kind"] == "sim" and r["name"] == "procedural")
+    assert proc["options"]["depth_max"]["type"] == "float, > 0, <= 500"

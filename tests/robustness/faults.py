@@ -33,7 +33,7 @@ from aecnav_plugins.encoders.oracle.settings import OracleEncoderSettings
 from aecnav_plugins.sims.procedural.settings import ProceduralSettings
 from tests.bench import bench_fakes as F
 
-Fault = Literal["none", "raise", "hang", "segfault", "fill", "remove"]
+Fault = Literal["none", "raise", "hang", "segfault", "fill", "remove", "interrupt"]
 _FAULT_AT_STEP = 2
 
 
@@ -57,6 +57,8 @@ def inject(fault: str, episode_id: str, path: str = "") -> None:
         shutil.rmtree(path, ignore_errors=True)
     if fault == "raise":
         raise RuntimeError(f"injected fault in {episode_id}")
+    if fault == "interrupt":  # a backend that raises KeyboardInterrupt itself (a C extension's SIGINT, a bug)
+        raise KeyboardInterrupt
     if fault == "hang":
         time.sleep(3600)
     if fault == "segfault":

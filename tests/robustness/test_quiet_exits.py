@@ -107,3 +107,19 @@ def test_when_every_start_fails_the_run_says_why_once(tmp_path):
     assert msg.count("died during start-up (SIGKILL)") == 1 and "\n" not in msg
     assert time.monotonic() - t0 < 120 and MAX_STARTS >= 2
     assert not out.exists()
+
+
+def test_a_keyboardinterrupt_raised_inside_a_backend_costs_its_episode_and_prints_no_traceback(tmp_path, plugin_path):  # noqa: F811
+    out = tmp_path / "run"
+    data = {"sim": {"type": "faulty", "n_episodes": 3, "fault": "interrupt", "fault_episode": "ep001"},
+            "encoder": {"type": "faulty"}, "detector": {"type": "fake"}, "nav": {"control": {"max_steps": 12}}}
+    cfg = tmp_path / "interrupt.yaml"
+    cfg.write_text(yaml.safe_dump(data))
+    done = subprocess.run([sys.executable, "-m", "aecnav_cli.cli", "run", "-c", str(cfg), "-o", str(out), "-w", "1"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300, env={**os.environ, "PYTHONPATH": plugin_path})
+    assert done.returncode == 1, done.stderr[-3000:]
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: 1 of 3 episodes ended in an error; first, 'ep001' (crashed)")
+    _quiet(done.stderr)
+    recs = {json.loads(x)["episode_id"]: json.loads(x) for x in (out / R.EPISODES_FILE).read_text().splitlines()}
+    assert sorted(recs) == ["ep000", "ep001", "ep002"] and recs["ep001"]["signal"] == "exit code 130"
