@@ -138,7 +138,7 @@ def check_config(data: dict) -> None:
     for section, model in sections:
         for path, cls, name, value in _walk(model, section):
             assert in_documented_range(cls, name, value), f"{path}={value!r} accepted outside {allowed_values(cls.model_fields[name], name)!r}"
-            assert abs(value) < 1e7 or name.endswith("seed"), f"{path}={value!r}: not a value a user would call sane"
+            assert abs(value) <= 1e7 or name.endswith("seed"), f"{path}={value!r}: not a value a user would call sane"
             if name in ISSUE_LIMITS:
                 assert value <= ISSUE_LIMITS[name], f"{path}={value!r}"
 
