@@ -162,12 +162,17 @@ def _worker_main(conn: Any, cfg: Any, runner_factory: Callable[[Any], Any], pare
                 import traceback
 
                 traceback.print_exc()
-            code = exc.code if isinstance(exc, SystemExit) and isinstance(exc.code, int) else 130 \
-                if isinstance(exc, KeyboardInterrupt) else 1
+            code = 1
+            if isinstance(exc, SystemExit) and isinstance(exc.code, int):
+                code = exc.code
+            elif isinstance(exc, KeyboardInterrupt):
+                code = 128 + int(signal.SIGINT)
             with contextlib.suppress(BaseException):
                 runner.close()
             _finished = True
-            sys.stderr.flush()
+            with contextlib.suppress(Exception):
+                sys.stdout.flush()
+                sys.stderr.flush()
             os._exit(code)
         finally:
             with contextlib.suppress(SystemExit):
