@@ -204,7 +204,10 @@ def _post_chat(base_url: str, model: str, api_key: str | None, messages: list[di
         headers["Authorization"] = f"Bearer {api_key}"
     try:
         status, reply_headers, raw = _post(url, body, headers, timeout_s, via)
-    except (TimeoutError, OSError, http.client.HTTPException) as e:
+    except TimeoutError as e:
+        raise ConfuserLLMError(f"gave up on {url} ({e}); the server is too slow or trickling its answer: check it, "
+                               "or raise --timeout") from None
+    except (OSError, http.client.HTTPException) as e:
         reason = getattr(e, "reason", None) or str(e) or type(e).__name__
         raise ConfuserLLMError(f"cannot reach {url} ({reason}); is the server running and the URL right?") from None
     if 300 <= status < 400:
