@@ -212,6 +212,9 @@ def bridge(
     camera_forward: float = typer.Option(0.28, "--camera-forward", help="hardware: D455 ahead of the body centre, m"),
     camera_pitch: float = typer.Option(0.0, "--camera-pitch", help="hardware: D455 tilt, degrees (up > 0)"),
     overrides: Optional[List[str]] = typer.Option(None, "--set", help="--emulate: a procedural-sim setting, field=value; repeatable"),
+    camera_file: Optional[Path] = typer.Option(None, "--camera-file", help="hardware: play a recorded D455 session (.db3 or .bag) instead of the camera"),
+    camera_emulator: bool = typer.Option(False, "--camera-emulator", help="hardware, EMULATOR ONLY: a software D455 rendering the house of `aecnav robot dds-go2 --publish-truth`"),
+    dds_domain: int = typer.Option(0, "--dds-domain", help="hardware: the DDS domain id of the robot (a Go2 uses 0)"),
 ) -> None:
     """Serve the robot (or the emulator) to one workstation over aecnav-link v1."""
     import asyncio
@@ -224,9 +227,21 @@ def bridge(
     from aecnav_plugins.robots.go2.client import require_websockets
 
     require_websockets()
+    check_bridge_options(port=port, max_message_mb=max_message_mb, frame_hz=frame_hz, time_scale=time_scale,
+                         camera_height=camera_height, camera_forward=camera_forward, camera_pitch=camera_pitch,
+                         dds_domain=dds_domain)
+    if camera_file is not None and camera_emulator:
+        raise AecnavError("give --camera-file or --camera-emulator, not both")
+    if emulate and (camera_file is not None or camera_emulator):
+        raise AecnavError("--camera-file and --camera-emulator are for the hardware bridge; drop --emulate")
+    if camera_file is not None and not camera_file.is_file():
+        raise AecnavError(f"--camera-file {camera_file}: no such file")
     secret = token_from(token)
     if secret is None and not no_token:
         raise AecnavError("the bridge needs a token: --token T or $AECNAV_ROBOT_TOKEN (or --no-token on loopback)")
+    if secret is not None and not no_token and len(secret) < MIN_TOKEN_CHARS:
+        raise AecnavError(f"the token has {len(secret)} characters; use at least {MIN_TOKEN_CHARS} "
+                          "(python -c \"import secrets; print(secrets.token_urlsafe(24))\")")
     if no_token and host not in LOOPBACK:
         raise AecnavError(f"--no-token with --host {host}: a bridge off loopback must require a token")
     if bool(tls_cert) != bool(tls_key):
@@ -235,7 +250,11 @@ def bridge(
         raise AecnavError(f"--ttl-ms {ttl_ms}: expected 1..{P.MAX_TTL_MS}")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s", stream=sys.stderr)
     logging.getLogger("aecnav.robot.ws").setLevel(logging.WARNING)
-    robot = _emulator(seed, time_scale, overrides or []) if emulate else _hardware(iface, camera_height, camera_forward, camera_pitch)
+    if emulate:
+        robot = _emulator(seed, time_scale, overrides or [])
+    else:
+        robot = _hardware(iface, camera_height, camera_forward, camera_pitch, dds_domain,
+                          str(camera_file) if camera_file else None, camera_emulator, frame_hz)
     options = BridgeOptions(token=None if no_token else secret, frame_hz=frame_hz,
                             max_message_bytes=int(max_message_mb * 1024 * 1024),
                             safety=SafetyConfig(ttl_s=ttl_ms / 1000.0), robot_name="go2")
@@ -244,7 +263,8 @@ def bridge(
 
     def ready(bound: int) -> None:
         scheme = "wss" if ssl else "ws"
-        what = f"emulated go2 (seed {seed}, goal {robot.goal})" if emulate else "go2"
+        what = (f"emulated go2 (seed {seed}, goal {robot.goal})" if emulate else
+                f"the DDS-level go2 (goal {robot.goal}) through the hardware adapters" if camera_emulator else "go2")
         print(f"bridge ready: {scheme}://{host}:{bound} serving {what}", flush=True)
 
     async def main() -> None:
@@ -283,10 +303,84 @@ def _emulator(seed: int, time_scale: float, overrides: list[str]):
         raise AecnavError(f"emulator: {exc}") from None
 
 
-def _hardware(iface: str | None, height: float, forward: float, pitch: float):
-    from aecnav_plugins.robots.go2.emulator import base_from_camera
-    from aecnav_plugins.robots.go2.hardware import HardwareRobot, RealSenseCamera, UnitreeSport
+MIN_TOKEN_CHARS = 12
+"""A shorter token is refused: HMAC over a challenge hides it on the wire, not from a guesser."""
 
-    sport = UnitreeSport(iface)
-    camera = RealSenseCamera()
-    return HardwareRobot(camera, sport, base_from_camera(height, forward, pitch))
+
+def check_bridge_options(**values: float) -> None:
+    """One-line refusal of a bridge option that would start a bridge serving nothing, or crash it."""
+    import math
+
+    bounds = {"port": (0, 65535, True), "max_message_mb": (0.0625, 256.0, True), "frame_hz": (0.0, 120.0, False),
+              "time_scale": (0.0, 100.0, False), "camera_height": (0.0, 3.0, False), "camera_forward": (-2.0, 2.0, True),
+              "camera_pitch": (-90.0, 90.0, True), "dds_domain": (0, 232, True)}
+    for name, value in values.items():
+        lo, hi, closed = bounds[name]
+        flag = "--" + name.replace("_", "-")
+        if not math.isfinite(value):
+            raise AecnavError(f"{flag} {value}: must be a finite number")
+        if not (lo <= value <= hi if closed else lo < value <= hi):
+            span = f"{lo:g} .. {hi:g}" if closed else f"more than {lo:g}, at most {hi:g}"
+            raise AecnavError(f"{flag} {value}: expected {span}")
+
+
+def _hardware(iface: str | None, height: float, forward: float, pitch: float, domain: int = 0,
+              camera_file: str | None = None, camera_emulator: bool = False, frame_hz: float = 10.0):
+    """The real adapters: SportClient over CycloneDDS and a D455 (device, file, or the emulator's software one)."""
+    import time
+
+    from aecnav_plugins.robots.go2.emulator import base_from_camera
+    from aecnav_plugins.robots.go2.hardware import HardwareRobot, UnitreeSport
+    from aecnav_plugins.robots.go2.realsense import EmulatorFeed, RealSenseCamera
+
+    sport = UnitreeSport(iface, domain=domain)
+    if not camera_emulator:
+        camera = RealSenseCamera(file=camera_file)
+        return HardwareRobot(camera, sport, base_from_camera(height, forward, pitch))
+    from aecnav_plugins.robots.go2.dds_go2 import TRUTH_TOPIC, truth_reader
+
+    std = __import__("unitree_sdk2py.idl.std_msgs.msg.dds_", fromlist=["String_"])
+    _, box = truth_reader(sport.channel, std)
+    deadline = time.monotonic() + 15.0
+    while box["latest"] is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    if box["latest"] is None:
+        sport.close()
+        raise AecnavError(f"--camera-emulator: nothing on {TRUTH_TOPIC} within 15 s; start "
+                          f"`aecnav robot dds-go2 --publish-truth --domain {domain}` first (emulator only)")
+    feed = EmulatorFeed(box["latest"], sport.pose, fps=frame_hz, latest=lambda: box["latest"])
+    camera = RealSenseCamera(software=feed.device, sidecar=feed.sidecar)
+    return HardwareRobot(camera, sport, base_from_camera(feed.camera_height), feed=feed)
+
+
+@robot_app.command("dds-go2")
+def dds_go2(
+    seed: int = typer.Option(0, "--seed", help="the house set seed"),
+    goal: Optional[str] = typer.Option(None, "--goal", help="start at the first episode asking for this category"),
+    domain: int = typer.Option(0, "--domain", help="DDS domain id (pick one per test session to keep runs apart)"),
+    iface: str = typer.Option("lo", "--iface", help="network interface for CycloneDDS (loopback unless you name one)"),
+    state_hz: float = typer.Option(500.0, "--state-hz", help="rt/sportmodestate rate, Hz (the Go2 publishes ~500)"),
+    time_scale: float = typer.Option(1.0, "--time-scale", help="simulated seconds per wall second"),
+    publish_truth: bool = typer.Option(False, "--publish-truth", help="EMULATOR ONLY: publish the house for `robot bridge --camera-emulator`"),
+    overrides: Optional[List[str]] = typer.Option(None, "--set", help="a procedural-sim setting, field=value; repeatable"),
+) -> None:
+    """A Go2 at the DDS level: the emulator's body served by unitree_sdk2py's RPC Server over CycloneDDS.
+
+    Control lines on stdin make it misbehave (docs/robot.md); each call received is a JSON line on stdout."""
+    import math
+
+    from aecnav_plugins.robots.go2.dds_go2 import serve
+
+    for flag, value, lo, hi in (("--domain", domain, 0, 232), ("--state-hz", state_hz, 1.0, 2000.0)):
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise AecnavError(f"{flag} {value}: expected {lo:g} .. {hi:g}")
+    robot = _emulator(seed, time_scale, overrides or [])
+    if goal is not None:
+        from aecnav_cli.targets import normalize_target
+
+        if not robot.set_goal(normalize_target(goal)):
+            robot.close()
+            raise AecnavError(f"--goal {goal!r}: no episode of this house set asks for it; try one of {robot.categories()}")
+    serve(robot, domain, iface, state_hz, publish_truth)
+
+

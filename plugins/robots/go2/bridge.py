@@ -17,6 +17,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import os
+import re
 import secrets
 import time
 import uuid
@@ -32,6 +33,13 @@ from aecnav_plugins.robots.go2.safety import MOVING, MotionAuthority, SafetyConf
 log = logging.getLogger("aecnav.robot.bridge")
 AUTH_TIMEOUT_S = 2.0
 POLICY_VIOLATION = 1008
+TRY_AGAIN_LATER = 1013
+MAX_PENDING = 8
+"""Connections not yet authenticated at once; more are closed at once with 1013 (try again later)."""
+MAX_HELLO_BYTES = P.MAX_JSON_BYTES + P.HEADER.size
+"""What an unauthenticated connection may send in one message (the HELLO); more closes it with 1009
+before the rest is read, so strangers cannot make the bridge buffer 8 MiB each."""
+_VERSION = re.compile(r"^%d\.(0|[1-9][0-9]{0,3})$" % P.VERSION)
 
 
 @dataclass
@@ -76,6 +84,8 @@ class Bridge:
         self.rejected = 0
         self.last_reject = ""
         self.sessions = 0
+        self.pending = 0
+        """Connections in the handshake now (not yet authenticated)."""
         self._frame_now: asyncio.Event | None = None
 
     # -- public ---------------------------------------------------------------------------
@@ -90,7 +100,7 @@ class Bridge:
         loops = [asyncio.create_task(self._control_loop(stop)), asyncio.create_task(self._camera_loop(stop)),
                  asyncio.create_task(self._status_loop(stop))]
         try:
-            async with serve(self._handle, host, port, ssl=ssl, max_size=self.opt.max_message_bytes, compression=None,
+            async with serve(self._handle, host, port, ssl=ssl, max_size=MAX_HELLO_BYTES, compression=None, max_queue=4,
                              subprotocols=[P.SUBPROTOCOL], ping_interval=1.0, ping_timeout=2.0,
                              open_timeout=AUTH_TIMEOUT_S, close_timeout=1.0, logger=logging.getLogger("aecnav.robot.ws"),
                              select_subprotocol=lambda conn, offered: P.SUBPROTOCOL if P.SUBPROTOCOL in offered else None,
@@ -118,11 +128,14 @@ class Bridge:
             pass
 
     async def _handshake(self, ws: Any) -> dict[str, Any] | None:
+        if ws.subprotocol != P.SUBPROTOCOL:
+            await self._refuse(ws, f"no {P.SUBPROTOCOL} subprotocol offered")
+            return None
         nonce = secrets.token_bytes(P.NONCE_BYTES)
         await ws.send(P.encode(P.Challenge(nonce), 1, time.time_ns()))
         try:
             raw = await asyncio.wait_for(ws.recv(), AUTH_TIMEOUT_S)
-            header, body = P.decode(raw, self.opt.max_message_bytes)
+            header, body = P.decode(raw, MAX_HELLO_BYTES)
         except asyncio.TimeoutError:
             await self._refuse(ws, "no HELLO within the authentication timeout")
             return None
@@ -133,21 +146,34 @@ class Bridge:
             await self._refuse(ws, f"expected HELLO, got {header.msg_type.name}")
             return None
         hello = body.data
-        if hello.get("protocol") != "aecnav-link" or not str(hello.get("version", "")).startswith(f"{P.VERSION}."):
+        if hello.get("protocol") != "aecnav-link" or not _VERSION.match(str(hello.get("version", ""))):
             await self._refuse(ws, f"unsupported protocol {hello.get('protocol')!r} {hello.get('version')!r}")
             return None
         if self.opt.token is not None and not P.check_auth(self.opt.token, nonce, hello.get("auth")):
             await self._refuse(ws, "wrong token")
             return None
         hello["_seq"] = header.seq  # the session's first seq: anything later must exceed it
+        ws.protocol.max_message_size = self.opt.max_message_bytes  # authenticated: the session's own cap
         return hello
 
     async def _handle(self, ws: Any) -> None:
+        if self.pending >= MAX_PENDING:
+            self.refused += 1
+            log.warning("refused client %s: %d connections already authenticating",
+                        getattr(ws, "remote_address", None), self.pending)
+            try:
+                await ws.close(TRY_AGAIN_LATER, "too many unauthenticated connections")
+            except Exception:
+                pass
+            return
+        self.pending += 1
         try:
             hello = await self._handshake(ws)
-        except Exception as exc:  # the peer vanished mid-handshake
+        except Exception as exc:  # the peer vanished mid-handshake, or sent more than a HELLO
             log.info("handshake ended: %s", exc)
             return
+        finally:
+            self.pending -= 1
         if hello is None:
             return
         old = self.session
@@ -160,7 +186,9 @@ class Bridge:
             asyncio.ensure_future(old.ws.close(1000, "replaced by a newer session"))
         goal = hello.get("goal")
         if getattr(self.robot, "emulated", False) and isinstance(goal, str) and goal != self.robot.goal:
-            if not await asyncio.to_thread(self.robot.set_goal, goal):
+            if not hasattr(self.robot, "set_goal"):
+                log.warning("the DDS-level Go2 was started for %r; the client asked for %r", self.robot.goal, goal)
+            elif not await asyncio.to_thread(self.robot.set_goal, goal):
                 log.warning("emulator: no episode asks for %r; keeping %r", goal, self.robot.goal)
         log.info("session %s from %s", session.id, getattr(ws, "remote_address", None))
         try:
@@ -233,10 +261,13 @@ class Bridge:
 
     async def _control_loop(self, stop: asyncio.Event) -> None:
         period = 1.0 / self.opt.safety.control_hz
+        faults = getattr(self.robot, "faults", None)
         while not stop.is_set():
             sample = self.robot.pose()
             if sample is not None:
                 self.authority.set_pose(*sample)
+            for fault in (faults() if faults is not None else ()):
+                self.authority.robot_fault(fault)  # what the robot said reaches the client as a STATUS reason
             self._tick(time.monotonic())
             await asyncio.sleep(period)
 
@@ -259,7 +290,8 @@ class Bridge:
             if session is not None and sample is not None and now - last_state >= 1.0 / self.opt.state_hz:
                 last_state = now
                 t_pose = time.time_ns() - int((now - sample[1]) * 1e9)
-                state = P.State(t_pose, sample[0], int(getattr(self.robot, "fsm", 0) or 0), 0.0, 255, self.authority.state)
+                state = P.State(t_pose, sample[0], int(getattr(self.robot, "fsm", 0) or 0),
+                                float(getattr(self.robot, "body_height", 0.0) or 0.0), 255, self.authority.state)
                 try:
                     await session.ws.send(P.encode(state, session.next_seq(), time.time_ns()))
                 except Exception:

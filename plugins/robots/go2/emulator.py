@@ -148,6 +148,19 @@ class EmulatedRobot:
             self._damped = True
             self._set_cmd((0.0, 0.0, 0.0))
 
+    def recover(self) -> None:
+        """What the bridge calls to stand a damped robot up (the DDS-level Go2 does it via RecoveryStand)."""
+        self.undamp()
+
+    def ready(self) -> bool:
+        with self._lock:
+            return not self._damped
+
+    def undamp(self) -> None:
+        """Stand up again after :meth:`damp` (what RecoveryStand does to the real robot)."""
+        with self._lock:
+            self._damped = False
+
     def _set_cmd(self, v: tuple[float, float, float]) -> None:
         if v != self._cmd:
             self.trace.append((time.monotonic(), v))
@@ -207,37 +220,44 @@ class EmulatedRobot:
 
     def capture(self) -> Captured:
         """Render the current view (call it off the event loop: it takes milliseconds)."""
-        from aecnav_cli.datasets.frames import level_camera_pose
-
         with self._lock:
             xy, yaw, scene, goal = self._xy.copy(), self._yaw, self._scene, self.goal
             self._frame_no += 1
             frame_no = self._frame_no
         pose, _ = self.pose()
         t_ns, t_mono = time.time_ns(), time.monotonic()
-        out = scene.renderer.render(self.camera, level_camera_pose(xy[0], xy[1], self.camera_height, yaw))
-        depth = np.asarray(out["depth_m"], np.float32)
-        units = np.clip(np.round(depth * 1000.0), 0, 65535).astype(np.uint16)
-        info = {
-            "categories": {str(k): v for k, v in scene.categories.items()},
-            "room_types": {str(r.id): r.type for r in scene.house.rooms},
-            "room_id": int(scene.house.room_at(xy)),
-            "goal": goal,
-            "goal_instance_ids": [int(g.object_id) for g in scene.goals(goal)] if goal else [],
-            "distance_to_goal_m": _finite_or_none(scene.geodesic(goal, xy)) if goal else None,
-            "success_distance_m": float(self.world.settings.success_distance),
-            "collisions": int(self.collisions),
-        }
-        truth = {"instance_ids": np.asarray(out["instance_ids"], np.int32),
-                 "room_ids": np.asarray(out["room_ids"], np.int16), "info": info}
-        return Captured(frame_no, t_ns, t_mono, np.asarray(out["rgb"], np.uint8), units, self.camera, 0.001,
-                        pose, t_ns, truth)
+        rgb, units, truth = render_view(scene, self.camera, self.camera_height, xy, yaw, goal,
+                                        float(self.world.settings.success_distance), self.collisions)
+        return Captured(frame_no, t_ns, t_mono, rgb, units, self.camera, 0.001, pose, t_ns, truth)
 
     def close(self) -> None:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=1.0)
             self._thread = None
+
+
+def render_view(scene: Any, camera: CameraIntrinsics, camera_height: float, xy: np.ndarray, yaw: float,
+                goal: str | None, success_distance_m: float, collisions: int = 0) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The emulated D455's view from ``xy``/``yaw``: (RGB uint8, depth in mm uint16, EMULATOR-ONLY truth)."""
+    from aecnav_cli.datasets.frames import level_camera_pose
+
+    out = scene.renderer.render(camera, level_camera_pose(xy[0], xy[1], camera_height, yaw))
+    depth = np.asarray(out["depth_m"], np.float32)
+    units = np.clip(np.round(depth * 1000.0), 0, 65535).astype(np.uint16)
+    info = {
+        "categories": {str(k): v for k, v in scene.categories.items()},
+        "room_types": {str(r.id): r.type for r in scene.house.rooms},
+        "room_id": int(scene.house.room_at(xy)),
+        "goal": goal,
+        "goal_instance_ids": [int(g.object_id) for g in scene.goals(goal)] if goal else [],
+        "distance_to_goal_m": _finite_or_none(scene.geodesic(goal, xy)) if goal else None,
+        "success_distance_m": float(success_distance_m),
+        "collisions": int(collisions),
+    }
+    truth = {"instance_ids": np.asarray(out["instance_ids"], np.int32),
+             "room_ids": np.asarray(out["room_ids"], np.int16), "info": info}
+    return np.asarray(out["rgb"], np.uint8), units, truth
 
 
 def _finite_or_none(v: float) -> float | None:

@@ -97,6 +97,12 @@ class Reason(enum.IntEnum):
     NOT_ARMED = 11
     STOP_COMMANDED = 12
     BLOCKED = 13
+    STOP_REFUSED = 14
+    """The robot refused StopMove (after a retry): the bridge damped it; e-stop latched (v1.1)."""
+    ROBOT_ERROR = 15
+    """A motion call returned an error code (logged with it by the bridge) (v1.1)."""
+    ROBOT_NOT_READY = 16
+    """ARM refused: the robot is damped, joint-locked or still standing up (v1.1)."""
 
 
 # ---------------------------------------------------------------------------------------------

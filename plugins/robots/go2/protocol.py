@@ -23,7 +23,7 @@ from typing import Any
 
 MAGIC = b"AECN"
 VERSION = 1
-MINOR = 0
+MINOR = 1
 SUBPROTOCOL = "aecnav.v1"
 HEADER = struct.Struct("<4sBBHIQI")
 """magic, version, msg_type, flags, seq, stamp_ns, body_len: 24 bytes."""

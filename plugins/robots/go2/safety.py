@@ -13,7 +13,12 @@ clock of its own (``now`` is monotonic seconds, passed in), so every safety rule
 - a link drop or a new session stops and DISARMS: a client that reconnects finds the robot stopped;
 - a waypoint that makes no progress for ``blocked_s`` (the robot pushes against something) ends
   with BLOCKED rather than pushing until its timeout;
-- an e-stop latches (state ESTOP) until CMD_MODE CLEAR_ESTOP, after which the client must ARM again.
+- an e-stop latches (state ESTOP) until CMD_MODE CLEAR_ESTOP, after which the client must ARM again;
+  after a damped e-stop, clearing it stands the robot up (the adapter's ``recover``: RecoveryStand,
+  then BalanceStand) and ARM is refused (ROBOT_NOT_READY) until the adapter says it is ``ready``;
+- what the robot says reaches the client: a motion call that failed (``robot_fault``) stops the
+  robot with ROBOT_ERROR; a refused StopMove that the adapter escalated to Damp latches the e-stop
+  with STOP_REFUSED.
 
 While a command is valid, :meth:`tick` re-sends the velocity at the control rate (the Go2 holds
 the last ``Move`` for about 1 s and must be fed; research/go2.md Sec. 1.4).
@@ -102,6 +107,9 @@ class MotionAuthority:
         self._pose_t = -math.inf
         self._frames: collections.OrderedDict[int, float] = collections.OrderedDict()
         self._last_tick = None
+        self.damped = False
+        """Damp was called: the robot lies down until ``recover`` stands it up."""
+        self.faults = 0
         self.changed = True
         """Set whenever state or reason changes; the bridge sends a STATUS and clears it."""
 
@@ -130,6 +138,21 @@ class MotionAuthority:
         """The controlling session ended: stop and disarm."""
         self._halt(Reason.LINK_LOST, BridgeState.ESTOP if self.state == BridgeState.ESTOP else BridgeState.DISARMED)
 
+    def robot_fault(self, fault: dict) -> None:
+        """A motion call the robot refused or that failed (the adapter logged it with its code)."""
+        self.faults += 1
+        api, outcome = fault.get("api"), str(fault.get("outcome", ""))
+        if api == "StopMove" and outcome == "damped":
+            self.damped = True
+            self._halt(Reason.STOP_REFUSED, BridgeState.ESTOP)
+        elif api == "Damp" or (api == "StopMove" and outcome != "damped"):
+            self.damped = True  # maybe half done: stand it up before anything moves it again
+            self._halt(Reason.SDK_ERROR, BridgeState.FAULT)
+        elif api in ("RecoveryStand", "BalanceStand"):
+            self._set(self.state, Reason.ROBOT_NOT_READY)
+        else:
+            self._halt(Reason.ROBOT_ERROR, BridgeState.IDLE if self.state in ARMED else self.state)
+
     def rejected(self) -> None:
         self._set(self.state, Reason.REJECTED)
 
@@ -143,6 +166,7 @@ class MotionAuthority:
             else:
                 self._halt(Reason.STOP_COMMANDED, BridgeState.ESTOP)
                 if body.level == StopLevel.ESTOP_DAMP:
+                    self.damped = True
                     self._call(self.motion.damp)
                 log.warning("e-stop latched (level %s); CLEAR_ESTOP then ARM to move again", body.level.name)
             self.active_seq = seq
@@ -156,11 +180,22 @@ class MotionAuthority:
             if self.state == BridgeState.ESTOP:
                 self._set(self.state, Reason.ESTOP_LATCHED)
             elif self.state == BridgeState.DISARMED:
-                self._set(BridgeState.IDLE, Reason.OK)
+                ready = getattr(self.motion, "ready", None)
+                if ready is not None and not ready():
+                    self._set(self.state, Reason.ROBOT_NOT_READY)
+                else:
+                    self.damped = False
+                    self._set(BridgeState.IDLE, Reason.OK)
         elif mode == Mode.DISARM:
             self._halt(Reason.OK, BridgeState.ESTOP if self.state == BridgeState.ESTOP else BridgeState.DISARMED)
-        elif mode == Mode.CLEAR_ESTOP and self.state == BridgeState.ESTOP:
-            self._set(BridgeState.DISARMED, Reason.OK)
+        elif mode == Mode.CLEAR_ESTOP and self.state in (BridgeState.ESTOP, BridgeState.FAULT):
+            recover = getattr(self.motion, "recover", None)
+            if self.damped and recover is not None:
+                log.warning("e-stop cleared after Damp: standing the robot up (RecoveryStand, BalanceStand)")
+                self._call(recover)
+                self._set(BridgeState.DISARMED, Reason.ROBOT_NOT_READY)
+            else:
+                self._set(BridgeState.DISARMED, Reason.OK)
 
     def _motion_command(self, seq: int, body: CmdVel | CmdWaypoint, now: float) -> None:
         if self.state not in ARMED:
