@@ -82,9 +82,13 @@ class Proc:
             time.sleep(0.01)
         return None
 
-    def send(self, control: dict) -> None:
+    def send(self, control: dict, timeout_s: float = 5.0) -> None:
+        """A control line to the DDS-level Go2, once it has acknowledged it."""
+        t0 = time.monotonic()
         self.p.stdin.write(json.dumps(control) + "\n")
         self.p.stdin.flush()
+        if self.wait_event(lambda e: e.get("control") == control, timeout_s, since=t0) is None:
+            raise RuntimeError(f"the DDS-level Go2 did not take {control}: " + self.tail())
 
     def tail(self) -> str:
         with self._lock:

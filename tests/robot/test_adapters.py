@@ -1,6 +1,7 @@
-"""The hardware adapters against stand-ins of pyrealsense2 and unitree_sdk2py (neither runs here):
-the calls they make, in order, and the conversions. The stand-ins are named Fake* and mimic only the
-calls of the public examples (librealsense align-depth2color.py, unitree go2_sport_client.py)."""
+"""The Go2 sport adapter against a stand-in of unitree_sdk2py's SportClient: the calls it makes, in
+order, the conversions and what it does with error codes. The stand-in (Fake*) mimics only those
+calls and their return codes; test_hardware_path.py checks the same behaviour against the real SDK
+over CycloneDDS, and test_realsense.py the D455 adapter on the real pyrealsense2."""
 
 from __future__ import annotations
 
@@ -32,13 +33,23 @@ class FakeSportClient:
             self.calls.append(("Move", vx, vy, wz))
         return 0
 
+    stop_code = 0
+
     def StopMove(self):
         time.sleep(0.02)  # a blocking RPC
         self.calls.append(("StopMove",))
-        return 0
+        return self.stop_code
 
     def Damp(self):
         self.calls.append(("Damp",))
+        return 0
+
+    def RecoveryStand(self):
+        self.calls.append(("RecoveryStand",))
+        return 0
+
+    def BalanceStand(self):
+        self.calls.append(("BalanceStand",))
         return 0
 
 
@@ -75,11 +86,19 @@ def test_unitree_adapter_initialises_subscribes_and_converts_odometry():
         assert init == [(0, "eth0")] and ("Init",) in client.calls and FakeSubscriber.last.topic == "rt/sportmodestate"
         yaw = 0.7
         msg = SimpleNamespace(position=[1.0, 2.0, 0.3], velocity=[0.1, 0.0, 0.0], yaw_speed=0.2, error_code=1013,
+                              body_height=0.31, mode=1, stamp=SimpleNamespace(sec=5, nanosec=7),
                               imu_state=SimpleNamespace(quaternion=[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]))
         FakeSubscriber.last.handler(msg)
         pose, t = sport.pose()
         assert (pose.x, pose.y) == (1.0, 2.0) and pose.yaw == pytest.approx(yaw) and sport.fsm == 1013
+        assert sport.body_height == pytest.approx(0.31) and sport.ready()
         assert abs(time.monotonic() - t) < 1.0  # stamped on receipt with the host clock
+        time.sleep(0.05)
+        FakeSubscriber.last.handler(msg)  # the same stamp again: a frozen publisher does not refresh the pose
+        assert sport.pose()[1] == t
+        msg.error_code = 1001
+        FakeSubscriber.last.handler(msg)
+        assert not sport.ready()  # damping: ARM must wait for a stand-up
     finally:
         sport.close()
 
@@ -103,88 +122,6 @@ def test_unitree_adapter_serialises_motion_and_stops_with_move_zero_before_stopm
         sport.close()
 
 
-class FakeFrame:
-    def __init__(self, data, n=5):
-        self.data, self.n = data, n
-
-    def get_data(self):
-        return self.data
-
-    def get_frame_number(self):
-        return self.n
-
-    def __bool__(self):
-        return True
-
-
-class FakeRealSense:
-    """pyrealsense2 as far as the D455 adapter uses it."""
-
-    def __init__(self):
-        self.enabled = []
-        rs = self
-        self.stream = SimpleNamespace(depth="depth", color="color")
-        self.format = SimpleNamespace(z16="z16", rgb8="rgb8")
-
-        class Config:
-            def enable_stream(self, *a):
-                rs.enabled.append(a)
-
-        intr = SimpleNamespace(width=64, height=48, fx=40.0, fy=41.0, ppx=31.5, ppy=23.5)
-
-        class Profile:
-            def get_device(self):
-                return SimpleNamespace(first_depth_sensor=lambda: SimpleNamespace(get_depth_scale=lambda: 0.001))
-
-            def get_stream(self, s):
-                return SimpleNamespace(as_video_stream_profile=lambda: SimpleNamespace(get_intrinsics=lambda: intr))
-
-        class Pipeline:
-            def start(self, cfg):
-                return Profile()
-
-            def wait_for_frames(self, timeout_ms):
-                time.sleep(0.01)
-                return "frames"
-
-            def stop(self):
-                rs.stopped = True
-
-        class FrameSet:
-            def get_depth_frame(self):
-                return FakeFrame(np.full((48, 64), 1500, np.uint16))
-
-            def get_color_frame(self):
-                return FakeFrame(np.full((48, 64, 3), 7, np.uint8))
-
-            def get_timestamp(self):
-                return time.time() * 1000.0 - 30.0  # 30 ms old, host clock (global time domain)
-
-        class Align:
-            def __init__(self, to):
-                rs.aligned_to = to
-
-            def process(self, frames):
-                return FrameSet()
-
-        self.config, self.pipeline, self.align = Config, Pipeline, Align
-
-
-def test_realsense_adapter_streams_aligned_640x480_style_frames_and_keeps_the_newest():
-    rs = FakeRealSense()
-    cam = hardware.RealSenseCamera(64, 48, 30, rs=rs)
-    try:
-        assert ("depth", 64, 48, "z16", 30) in rs.enabled and ("color", 64, 48, "rgb8", 30) in rs.enabled
-        assert rs.aligned_to == "color" and cam.depth_scale == 0.001 and cam.camera.fx == 40.0
-        assert _wait(lambda: cam.latest() is not None)
-        shot = cam.latest()
-        assert shot.depth_units.dtype == np.uint16 and shot.depth_units[0, 0] == 1500 and shot.rgb.shape == (48, 64, 3)
-        assert 0.0 < (time.time_ns() - shot.t_capture_ns) / 1e6 < 1000
-    finally:
-        cam.close()
-    assert rs.stopped
-
-
 @pytest.mark.skipif(any(importlib.util.find_spec(m) for m in ("pyrealsense2", "unitree_sdk2py")),
                     reason="a real SDK is installed here")
 def test_missing_sdks_are_a_one_line_error_naming_the_install():
@@ -192,3 +129,22 @@ def test_missing_sdks_are_a_one_line_error_naming_the_install():
         hardware.UnitreeSport("eth0")
     with pytest.raises(BackendUnavailable, match="pyrealsense2"):
         hardware.RealSenseCamera()
+
+
+def test_a_refused_stopmove_is_retried_then_damped_and_reported():
+    sdk, client, _ = _fake_sdk()
+    client.stop_code = 3104
+    sport = hardware.UnitreeSport(None, sdk=sdk)
+    try:
+        sport.stop()
+        assert _wait(lambda: ("Damp",) in client.calls)
+        assert client.calls.count(("StopMove",)) == hardware.UnitreeSport.STOP_TRIES
+        assert _wait(lambda: bool(sport._faults))
+        (fault,) = sport.faults()
+        assert fault == {"api": "StopMove", "code": 3104, "outcome": "damped"} and sport.faults() == []
+        sport.recover()
+        assert _wait(lambda: ("BalanceStand",) in client.calls)
+        i = client.calls.index(("RecoveryStand",))
+        assert client.calls[i + 1] == ("BalanceStand",)  # stand up first, then balance
+    finally:
+        sport.close()

@@ -81,13 +81,13 @@ def test_go2_finds_the_target_and_a_wrong_token_is_one_line(bridge, tmp_path):
 
 def test_the_bridge_command_serves_on_loopback_and_stops_the_robot_on_sigterm():
     proc = subprocess.Popen(AECNAV + ["robot", "bridge", "--emulate", "--set", "num_scenes=1", "--set", "episodes_per_scene=2",
-                                      "--set", "width=64", "--set", "height=48", "--port", "0", "--token", "cli"],
+                                      "--set", "width=64", "--set", "height=48", "--port", "0", "--token", "cli-test-token"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = proc.stdout.readline()
         m = re.search(r"ws://127\.0\.0\.1:(\d+)", line)
         assert m, f"bridge did not start: {line!r}"
-        s = RawSession(f"ws://127.0.0.1:{m.group(1)}", "cli")
+        s = RawSession(f"ws://127.0.0.1:{m.group(1)}", "cli-test-token")
         assert s.bridge_hello["emulated"] and s.alive()
         s.close()
         proc.send_signal(signal.SIGTERM)

@@ -90,7 +90,7 @@ def test_a_refused_stopmove_is_followed_by_damp_and_reported_then_clearing_stand
         s.send(P.CmdMode(P.Mode.ARM))
         assert s.wait_for(P.Status, 3.0, lambda b: b.state == P.BridgeState.IDLE), "not armed"
         s.send(P.CmdVel(0.2, 0.0, 0.0, ttl_ms=300))
-        go2.send({"fail": "StopMove", "code": 3104, "count": 4})
+        go2.send({"fail": "StopMove", "code": 3104, "count": 2})  # both tries of the bridge
         t0 = time.monotonic()
         s.send(P.CmdStop(P.StopLevel.SOFT))
         damp = go2.wait_event(lambda e: e.get("api") == "Damp", 5.0, since=t0)

@@ -1,7 +1,7 @@
 """The D455 through librealsense: a real device, a recorded file, or frames made here.
 
 Whatever the source, :class:`RealSenseCamera` runs the same code on librealsense framesets: depth
-aligned to colour (``rs.align``), the capture time from the frame's timestamp domain, the colour
+aligned to colour (``rs.align``, skipped when the depth is already in the colour view), the capture time from the frame's timestamp domain, the colour
 intrinsics (checked to be ones the workstation's pinhole model may take) and the depth units.
 
 - a device: ``rs.pipeline`` with depth z16 and colour rgb8 (librealsense ``align-depth2color.py``);
@@ -63,6 +63,16 @@ def capture_time_ns(ts_ms: float, domain: Any, rs: Any, now_ns: int, arrival: bo
     if arrival or not host or not math.isfinite(ts_ms) or abs(now_ns - t_ns) > MAX_FRAME_SKEW_S * 1e9:
         return now_ns, False
     return min(t_ns, now_ns), True
+
+
+def _same_view(depth_profile: Any, color_profile: Any) -> bool:
+    """Depth already in the colour camera's view (same intrinsics, identity extrinsics): ``rs.align``
+    would only punch rounding holes into it, so it is skipped (a real D455's depth always needs it)."""
+    a = depth_profile.as_video_stream_profile().get_intrinsics()
+    b = color_profile.as_video_stream_profile().get_intrinsics()
+    e = depth_profile.get_extrinsics_to(color_profile)
+    same = (a.width, a.height, a.fx, a.fy, a.ppx, a.ppy) == (b.width, b.height, b.fx, b.fy, b.ppx, b.ppy)
+    return same and np.allclose(e.rotation, np.eye(3).ravel()) and np.allclose(e.translation, 0.0)
 
 
 class SoftwareD455:
@@ -184,6 +194,7 @@ class RealSenseCamera:
         self.camera = CameraIntrinsics(int(intr.width), int(intr.height), float(intr.fx), float(intr.fy),
                                        float(intr.ppx), float(intr.ppy), 0.3, float(depth_max_m))
         self._align = rs.align(rs.stream.color)
+        self._needs_align: bool | None = None
         self._latest: Captured | None = None
         self.frames = 0
         self._warned_clock = False
@@ -210,10 +221,16 @@ class RealSenseCamera:
     def _take(self, fs: Any) -> None:
         rs = self.rs
         now_ns, now_mono = time.time_ns(), time.monotonic()
-        aligned = self._align.process(fs)
-        d, c = aligned.get_depth_frame(), aligned.get_color_frame()
+        d, c = fs.get_depth_frame(), fs.get_color_frame()
         if not d or not c:
             return
+        if self._needs_align is None:
+            self._needs_align = not _same_view(d.get_profile(), c.get_profile())
+        if self._needs_align:
+            aligned = self._align.process(fs)
+            d, c = aligned.get_depth_frame(), aligned.get_color_frame()
+            if not d or not c:
+                return
         t_ns, from_frame = capture_time_ns(fs.get_timestamp(), fs.get_frame_timestamp_domain(), rs, now_ns, self._arrival)
         if not from_frame and not self._arrival and not self._warned_clock:
             self._warned_clock = True  # the first frames before librealsense's global clock syncs
