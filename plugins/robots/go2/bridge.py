@@ -62,6 +62,7 @@ class _Session:
         self.seq = 0
         self.guard = P.SeqGuard(int(hello.pop("_seq", -1)))
         self.sending_frame = False
+        self.last_frame_no = -1
         self.rejected = 0
         self.color_enc = P.ColorEnc.RAW_RGB8 if hello.get("color") == "raw" else P.ColorEnc.JPEG
         self.depth_enc = P.DepthEnc.RAW_U16 if hello.get("depth") == "raw" else P.DepthEnc.PNG16
@@ -329,8 +330,9 @@ class Bridge:
 
     async def _send_frame(self, session: _Session) -> None:
         shot = await asyncio.to_thread(self.robot.capture)
-        if shot is None:
-            return
+        if shot is None or shot.frame_no == session.last_frame_no:
+            return  # a camera that keeps its newest frame: never send one twice
+        session.last_frame_no = shot.frame_no
         pose, t_pose_ns = shot.pose, shot.t_pose_ns
         if pose is None:
             sample = self.robot.pose()
