@@ -98,7 +98,7 @@ def test_the_bridge_command_serves_on_loopback_and_stops_the_robot_on_sigterm():
 
 
 @pytest.mark.parametrize("args,message", [([], "needs a token"), (["--no-token", "--host", "0.0.0.0"], "must require a token"),
-                                          (["--token", "t", "--tls-cert", "x.pem"], "--tls-key")])
+                                          (["--token", "long-enough-token", "--tls-cert", "x.pem"], "--tls-key")])
 def test_the_bridge_refuses_unsafe_options_in_one_line(args, message):
     env = {k: v for k, v in os.environ.items() if k != "AECNAV_ROBOT_TOKEN"}
     run = subprocess.run(AECNAV + ["robot", "bridge", "--emulate", *args], cwd=ROOT, capture_output=True, text=True,
