@@ -340,7 +340,7 @@ def _hardware(iface: str | None, height: float, forward: float, pitch: float, do
     from aecnav_plugins.robots.go2.dds_go2 import TRUTH_TOPIC, truth_reader
 
     std = __import__("unitree_sdk2py.idl.std_msgs.msg.dds_", fromlist=["String_"])
-    _, box = truth_reader(sport.channel, std)
+    sub, box = truth_reader(sport.channel, std)
     deadline = time.monotonic() + 15.0
     while box["latest"] is None and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -349,6 +349,7 @@ def _hardware(iface: str | None, height: float, forward: float, pitch: float, do
         raise AecnavError(f"--camera-emulator: nothing on {TRUTH_TOPIC} within 15 s; start "
                           f"`aecnav robot dds-go2 --publish-truth --domain {domain}` first (emulator only)")
     feed = EmulatorFeed(box["latest"], sport.pose, fps=frame_hz, latest=lambda: box["latest"])
+    feed.truth_subscriber = sub  # held: a released subscriber stops receiving
     camera = RealSenseCamera(software=feed.device, sidecar=feed.sidecar)
     return HardwareRobot(camera, sport, base_from_camera(feed.camera_height), feed=feed)
 

@@ -104,8 +104,9 @@ class Proc:
                 self.p.wait(timeout=5)
 
 
-def start_dds_go2(domain: int, goal: str = "chair", time_scale: float = 6.0, state_hz: float = 50.0) -> Proc:
-    go2 = Proc(AECNAV + ["robot", "dds-go2", "--domain", str(domain), "--goal", goal, "--time-scale", str(time_scale),
+def start_dds_go2(domain: int, goal: str = "chair", time_scale: float = 3.0, state_hz: float = 100.0, seed: int = 0) -> Proc:
+    go2 = Proc(AECNAV + ["robot", "dds-go2", "--domain", str(domain), "--seed", str(seed), "--goal", goal,
+                         "--time-scale", str(time_scale),
                          "--state-hz", str(state_hz), "--publish-truth", *HOUSE], stdin=True)
     if go2.wait_line(r'"ready": true', 60) is None:
         go2.close()

@@ -17,7 +17,8 @@ the emulator returns 0 there unless told otherwise.
 Control (one JSON object a line on stdin) tells it to misbehave, for tests of the bridge:
 ``{"fail": "StopMove", "code": 3104, "count": 2}`` answers the next two StopMove with 3104;
 ``{"offline": true}`` stops answering and publishing (a robot off the bus);
-``{"freeze": true}`` keeps publishing the same sample, stamp included (a hung state publisher).
+``{"freeze": true}`` keeps publishing the same sample, stamp included (a hung state publisher);
+``{"reset": true}`` puts the body back at the episode's start, standing.
 Every call received is one JSON line on stdout (``{"t": <CLOCK_MONOTONIC s>, "api": "Move", ...}``),
 so a test measures at the robot when a stop arrived.
 
@@ -34,8 +35,6 @@ import sys
 import threading
 import time
 from typing import Any
-
-import numpy as np
 
 TRUTH_TOPIC = "aecnav/emulator_only/scenario"
 """EMULATOR ONLY: JSON (std_msgs String_) with the house settings, scene, goal and collision count."""
@@ -144,6 +143,10 @@ class DdsGo2:
                     self.offline = bool(c["offline"])
                 if "freeze" in c:
                     self.frozen, self._frozen_msg = bool(c["freeze"]), None
+                if c.get("reset"):  # back to the episode's start, standing (a test's rerun)
+                    self.robot.set_goal(self.robot.goal)
+                    self.robot.undamp()
+                    self.fsm, self.mode, self.body_height = FSM_BALANCE_STAND, MODE_BALANCE, STAND_HEIGHT_M
             self._log({"t": time.monotonic(), "control": c})
         except (ValueError, TypeError, KeyError) as exc:
             self._log({"t": time.monotonic(), "bad_control": line.strip()[:200], "error": str(exc)})
@@ -240,7 +243,3 @@ def truth_reader(channel: Any, std_idl: Any) -> tuple[Any, dict[str, Any]]:
     sub.Init(on, 4)
     return sub, box
 
-
-def planar_yaw(qw: float, qz: float) -> float:
-    """Yaw of a planar quaternion (w, 0, 0, z)."""
-    return float(np.arctan2(2.0 * qw * qz, 1.0 - 2.0 * qz * qz))
