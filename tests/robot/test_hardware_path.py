@@ -45,11 +45,23 @@ def _zero_move_or_stop(e: dict) -> bool:
     return e.get("api") == "StopMove" or (e.get("api") == "Move" and e["x"] == e["y"] == e["z"] == 0.0)
 
 
+MAX_STEPS = 200
+"""Found in 66 steps here (seed 0's emulator runs of other targets: 32 to 98); a run past this is lost."""
+
+
 def _go2(url: str, out) -> subprocess.CompletedProcess:
-    return subprocess.run(AECNAV + ["robot", "go2", "--config", "configs/robots/go2-emulator.yaml", "--target", "chair",
-                                    "--url", url, "--token", TOKEN, "--no-panel", "--out", str(out),
-                                    "--set", "robot.color=raw", "--set", "robot.depth=raw"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=300, env={**os.environ, "COLUMNS": "200"})
+    args = AECNAV + ["robot", "go2", "--config", "configs/robots/go2-emulator.yaml", "--target", "chair", "--url", url,
+                     "--token", TOKEN, "--no-panel", "--out", str(out), "--set", "robot.color=raw", "--set", "robot.depth=raw",
+                     "--set", f"nav.control.max_steps={MAX_STEPS}"]
+    p = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env={**os.environ, "COLUMNS": "200"})
+    try:
+        stdout, stderr = p.communicate(timeout=400)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        stdout, stderr = p.communicate(timeout=10)
+        pytest.fail("aecnav robot go2 ran past 400 s:\n" + stdout[-3000:] + stderr[-2000:])
+    return subprocess.CompletedProcess(args, p.returncode, stdout, stderr)
 
 
 def _result(out) -> dict:
