@@ -405,6 +405,41 @@ def sim_preview(
     console.print(result["description"], highlight=False)
 
 
+@sim_app.command("export")
+def sim_export(
+    out: Path = typer.Option(..., "--out", "-o", help="a new (or empty) folder; it gets data/scene_datasets and data/datasets as habitat-lab lays them out"),
+    fmt: str = typer.Option("habitat", "--format", help="habitat: a Habitat scene dataset and ObjectNav json.gz episodes"),
+    seed: Optional[int] = typer.Option(None, "--seed", help="house set seed (= --set sim.seed=N)"),
+    scenes: Optional[int] = typer.Option(None, "--scenes", help="houses (= --set sim.num_scenes=N)"),
+    episodes_per_scene: Optional[int] = typer.Option(None, "--episodes-per-scene", help="episodes per house (= --set sim.episodes_per_scene=N)"),
+    split: str = typer.Option("val", "--split", help="split folder name of the episodes"),
+    navmesh: Optional[bool] = typer.Option(None, "--navmesh/--no-navmesh", help="bake navmeshes with habitat-sim (default: when it is installed)"),
+    overrides: Optional[List[str]] = typer.Option(None, "--set", help="a procedural-sim setting: [sim.]field=value; repeatable"),
+) -> None:
+    """Write the embedded houses and their episodes in Habitat's format (docs/benchmarks.md: any Habitat method can run them)."""
+    from aecnav_cli.config import _validate, parse_override
+    from aecnav_cli.plugins import get_registry
+
+    if fmt != "habitat":
+        raise AecnavError(f"--format {fmt!r}: the only export format is 'habitat'")
+    fields = {}
+    for text in overrides or []:
+        path, value = parse_override(text)
+        fields[".".join(path[1:] if path[:1] == ["sim"] and len(path) > 1 else path)] = value
+    for key, value in (("seed", seed), ("num_scenes", scenes), ("episodes_per_scene", episodes_per_scene)):
+        if value is not None:
+            fields[key] = value
+    settings = _validate(get_registry().get("sim", "procedural").settings, fields, "sim")
+    from aecnav_plugins.sims.procedural.habitat_export import export_habitat
+
+    report = export_habitat(settings, out, split=split, navmesh=navmesh)
+    console.print(f"wrote {report.episodes} episodes in {len(report.houses)} house(s) to {report.out} "
+                  f"(navmesh: {'baked with habitat-sim' if report.navmesh else 'none; habitat-lab >= 0.2.5 recomputes it'})", highlight=False)
+    console.print(f"episodes: {report.episodes_file}", highlight=False)
+    for note in report.notes:
+        console.print(f"note: {note}", highlight=False)
+
+
 # --- robot (aecnav_cli/robot_cli.py) -------------------------------------------------------------
 
 from aecnav_cli.robot_cli import robot_app  # noqa: E402  (typer and rich only)

@@ -6,6 +6,7 @@ HM3D-OVON release (naokiyokoyama/ovon, unpacked under ``data/datasets/ovon/hm3d/
     data/datasets/objectnav/hm3d/v2/{split}/{split}.json.gz   + {split}/content/{scene}.json.gz
     data/datasets/objectnav/mp3d/v1/{split}/{split}.json.gz   + {split}/content/{scene}.json.gz
     data/datasets/ovon/hm3d/{split}/{split}.json.gz           + {split}/content/{scene}.json.gz
+    data/datasets/objectnav/aecnav_procedural/v1/{split}/...  (``aecnav sim export --format habitat``)
     data/scene_datasets/<scene_id>                            (scene_id as written in the episodes)
 
 Category ids are habitat-lab's (and VLFM's) order. Imports nothing heavy.
@@ -54,6 +55,9 @@ BENCHMARKS: dict[str, Benchmark] = {
     # val_seen / val_seen_synonyms / val_unseen; the aliases bridge the two (check your download).
     "ovon": Benchmark("ovon", "data/datasets/ovon/hm3d/{split}/{split}.json.gz", "val_unseen", 0.25, (), True,
                       {"val_seen_synonyms": "val_unseen_easy", "val_unseen": "val_unseen_hard"}),
+    # the embedded houses as `aecnav sim export --format habitat` writes them (categories: the file's)
+    "aecnav_procedural": Benchmark("aecnav_procedural", "data/datasets/objectnav/aecnav_procedural/v1/{split}/{split}.json.gz",
+                                   "val", 0.1),
 }
 
 

@@ -2,13 +2,22 @@
 
 It implements only those calls, with the same names and conventions (y up, the agent looks along
 -z, quaternions as [x, y, z, w] coefficients, actions ``move_forward`` / ``turn_left`` /
-``turn_right`` whose amounts come from the agent's action space, no sliding), over a toy scene: a
+``turn_right`` whose amounts come from the agent's action space, no sliding, ``step()`` returning
+the observations with a ``"collided"`` flag), over a toy scene: a
 flat floor at ``floor_y`` bounded by |x|, |z| <= 6 m, split by a wall on x = 0 from z = -6 to
 z = 3, so geodesic and Euclidean distances differ. Sensors: RGBA, a depth ramp from 0.1 to 8 m
 across the columns, and a semantic image with a vertical band per object within 5 m in view.
 
 Install it with :func:`install` (puts it in ``sys.modules`` as ``habitat_sim``); scenes are looked
 up by the file name of ``scene_id`` in :data:`SCENES`.
+
+What it is still for: the scoring logic on a scene whose geodesics are known in closed form
+(around the wall's end), OVON's child categories and the HM3D object-id scheme, none of which an
+exported house gives. Everything else runs on the real habitat-sim (``test_real_habitat.py``), and
+``test_the_standin_moves_as_the_real_habitat_sim`` checks the calls faked here against it. Known
+differences, which no test here relies on: a colliding step does not move at all (habitat-sim stops at
+the wall), ``find_path`` does not snap to a navmesh, ``is_navigable`` ignores height, semantic objects
+need no ``scene_dataset_config``.
 """
 
 from __future__ import annotations
@@ -201,7 +210,6 @@ class Simulator:
     def __init__(self, cfg: Configuration):
         CALLS["Simulator"] += 1
         self.pathfinder = PathFinder(self)
-        self.previous_step_collided = False
         self._apply(cfg)
 
     def _apply(self, cfg):
@@ -230,14 +238,14 @@ class Simulator:
         if action == "move_forward":
             fwd = np.array([-math.sin(theta), 0.0, -math.cos(theta)])
             new = st.position + spec.actuation.amount * fwd
-            self.previous_step_collided = not navigable(new) or _crosses_wall(st.position, new)
-            if not self.previous_step_collided:
+            collided = not navigable(new) or _crosses_wall(st.position, new)
+            if not collided:
                 st.position = new.astype(np.float32)
         else:
             sign = 1.0 if action == "turn_left" else -1.0
             st.rotation = _quat_about_y(theta + sign * math.radians(spec.actuation.amount))
-            self.previous_step_collided = False
-        return self.get_sensor_observations()
+            collided = False
+        return {**self.get_sensor_observations(), "collided": collided}  # as habitat-sim's Simulator.step
 
     def get_sensor_observations(self) -> dict:
         out = {}

@@ -42,6 +42,17 @@ def test_bad_settings_are_refused(bad):
         HabitatSettings(**bad)
 
 
+def test_gpu_device_is_the_cpu_without_an_nvidia_device(monkeypatch):
+    import os
+
+    real = os.path.exists
+    monkeypatch.setattr(os.path, "exists", lambda p: False if p == "/dev/nvidia0" else real(p))
+    assert HabitatSettings().resolved_gpu_device_id() == -1
+    monkeypatch.setattr(os.path, "exists", lambda p: True if p == "/dev/nvidia0" else real(p))
+    assert HabitatSettings().resolved_gpu_device_id() == 0
+    assert HabitatSettings(gpu_device_id=2).resolved_gpu_device_id() == 2
+
+
 def test_episode_ranges_survive_yaml():
     from aecnav_cli.config import parse_override
 
@@ -69,7 +80,7 @@ def test_rig_reaches_habitat_sim_as_configured(standin, metric_root):
     cfg = world._sim.config
     assert cfg.sim_cfg.scene_id == str(metric_root / "data/scene_datasets" / by_id(world, "near").scene_id)
     assert cfg.sim_cfg.scene_dataset_config_file.endswith("hm3d_annotated_basis.scene_dataset_config.json")
-    assert cfg.sim_cfg.allow_sliding is False and cfg.sim_cfg.gpu_device_id == 0
+    assert cfg.sim_cfg.allow_sliding is False and cfg.sim_cfg.gpu_device_id == HabitatSettings().resolved_gpu_device_id()
     agent = cfg.agents[0]
     assert (agent.height, agent.radius) == (0.88, 0.18)
     assert {k: v.actuation.amount for k, v in agent.action_space.items()} == {"move_forward": 0.25, "turn_left": 30.0, "turn_right": 30.0}
@@ -116,7 +127,7 @@ def test_observation_mapping_depth_rgb_and_truth(standin, metric_root):
     d = obs.depth_m
     assert d.shape == (48, 64) and d.dtype == np.float32
     raw = np.linspace(0.1, 8.0, 64, dtype=np.float32)
-    np.testing.assert_allclose(d[0], np.where(raw < 0.5, 0.0, np.minimum(raw, 5.0)))
+    np.testing.assert_allclose(d[0], np.clip(raw, 0.5, 5.0))  # habitat-lab clips, it does not drop near readings
     assert obs.camera.width == 64 and obs.camera.hfov_deg == pytest.approx(79.0)
     t = obs.truth
     assert t is not None and t.instance_ids.dtype == np.int32

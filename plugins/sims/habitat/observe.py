@@ -2,8 +2,10 @@
 
 - ``rgb``: habitat-sim gives (H, W, 4) uint8 RGBA; the alpha is dropped.
 - ``depth``: habitat-sim gives raw planar z in metres (H, W) or (H, W, 1), 0 where nothing was hit.
-  Readings below ``depth_min`` (and non-finite ones) become 0 = invalid, readings beyond
-  ``depth_max`` are clipped to it; the same range habitat-lab applies before normalising (we keep metres).
+  Clipped to [``depth_min``, ``depth_max``] as habitat-lab's depth sensor does before normalising
+  (``np.clip(obs, min_depth, max_depth)``; we keep metres): a wall nearer than ``depth_min`` reads
+  ``depth_min``, it does not vanish, and a pixel that hit nothing reads ``depth_min`` too, as there.
+  Only non-finite readings become 0 (invalid).
 - pose: the agent state (Habitat frame) goes through ``aecnav_cli.datasets.frames``: a level camera
   ``camera_height`` above the agent, in the *episode frame* of ``kinds.py`` (origin on the floor under
   the start, x along the start heading, z up): ``episode_from_world @ world_from_cam``.
@@ -38,12 +40,11 @@ def camera_pose(position_h: Any, rotation_xyzw: Any, camera_height: float, ep_fr
 
 
 def depth_metres(raw: Any, depth_min: float, depth_max: float) -> np.ndarray:
-    """(H, W) float32 metres, 0 = invalid (closer than ``depth_min``, no hit, non-finite)."""
+    """(H, W) float32 metres clipped to [depth_min, depth_max] as habitat-lab does; 0 = invalid (non-finite only)."""
     d = np.asarray(raw, dtype=np.float32)
     if d.ndim == 3:
         d = d[..., 0]
-    d = np.where(np.isfinite(d) & (d >= depth_min), np.minimum(d, depth_max), 0.0).astype(np.float32)
-    return d
+    return np.where(np.isfinite(d), np.clip(d, depth_min, depth_max), 0.0).astype(np.float32)
 
 
 def semantic_categories(semantic_scene: Any) -> tuple[dict[int, str], dict[int, int]]:

@@ -44,7 +44,7 @@ def configuration(hsim: Any, s: HabitatSettings, scene_path: str, scene_dataset_
     sim_cfg.scene_id = scene_path
     if scene_dataset_config and scene_dataset_config != "default":
         sim_cfg.scene_dataset_config_file = scene_dataset_config
-    sim_cfg.gpu_device_id = s.gpu_device_id
+    sim_cfg.gpu_device_id = s.resolved_gpu_device_id()
     sim_cfg.allow_sliding = s.allow_sliding
     sim_cfg.enable_physics = False
     agent = hsim.agent.AgentConfiguration()

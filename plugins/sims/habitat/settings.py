@@ -15,8 +15,9 @@ class HabitatSettings(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    dataset: Literal["hm3d_v2", "mp3d", "ovon"] = Field(
-        "hm3d_v2", description="benchmark: sets the episode file layout, the split names and the success distance")
+    dataset: Literal["hm3d_v2", "mp3d", "ovon", "aecnav_procedural"] = Field(
+        "hm3d_v2", description="benchmark: sets the episode file layout, the split names and the success distance "
+        "(aecnav_procedural: the embedded houses written by `aecnav sim export --format habitat`)")
     split: Optional[str] = Field(None, min_length=1, description="split folder to run; null = the paper's (val, val, val_unseen)")
     data_root: str = Field(".", description="folder that holds habitat-lab's data/ (data/datasets, data/scene_datasets)")
     episodes_file: Optional[str] = Field(
@@ -33,7 +34,7 @@ class HabitatSettings(BaseModel):
     height: int = Field(480, ge=16, le=4096, description="RGB-D height in pixels (Habitat ObjectNav: 480)")
     hfov_deg: float = Field(79.0, gt=10.0, lt=170.0, description="horizontal field of view, degrees (Habitat ObjectNav: 79)")
     camera_height: float = Field(0.88, gt=0.0, le=3.0, description="camera height over the agent's base, metres (Habitat: 0.88)")
-    depth_min: float = Field(0.5, ge=0.0, le=10.0, description="closer depth readings are invalid (0), metres (Habitat: 0.5)")
+    depth_min: float = Field(0.5, ge=0.0, le=10.0, description="closer depth readings are clipped up to this, as habitat-lab does, metres (Habitat: 0.5)")
     depth_max: float = Field(5.0, gt=0.0, le=100.0, description="farther depth readings are clipped to this, metres (Habitat: 5.0)")
     agent_radius: float = Field(0.18, gt=0.0, le=2.0, description="agent radius, metres (Habitat ObjectNav: 0.18)")
     agent_height: float = Field(0.88, gt=0.0, le=3.0, description="agent height, metres (Habitat ObjectNav: 0.88)")
@@ -47,7 +48,9 @@ class HabitatSettings(BaseModel):
     recompute_navmesh: bool = Field(
         False, description="recompute the navmesh for agent_radius / agent_height (habitat-lab >= 0.2.5 does); False uses "
         "the scene's baked navmesh as habitat-lab 0.2.4 (VLFM's version) does")
-    gpu_device_id: int = Field(0, ge=-1, le=64, description="CUDA device for rendering; -1 = CPU (EGL/Mesa, habitat-sim >= 0.3.2 only, slow)")
+    gpu_device_id: Optional[int] = Field(
+        None, ge=-1, le=64, description="CUDA device for rendering; -1 = CPU (EGL/Mesa llvmpipe, habitat-sim >= 0.3.2 only, "
+        "slow); null = 0 when an NVIDIA device is present (/dev/nvidia0), else -1")
     semantic_sensor: bool = Field(
         True, description="render the semantic sensor: ground truth (Observation.truth) for metrics and the oracle backends")
     action_duration_s: float = Field(0.25, gt=0.0, le=60.0, description="simulated time one action takes, seconds (Observation.stamp_s)")
@@ -111,6 +114,14 @@ class HabitatSettings(BaseModel):
             return tuple(sorted({e.object_category for e in read_objectnav(path).episodes}))
         except Exception:  # noqa: BLE001 - no file yet: nothing to offer, the run itself reports the file
             return ()
+
+    def resolved_gpu_device_id(self) -> int:
+        """``gpu_device_id``, or 0 when an NVIDIA device node exists and -1 (CPU rendering) when none does."""
+        if self.gpu_device_id is not None:
+            return self.gpu_device_id
+        import os
+
+        return 0 if os.path.exists("/dev/nvidia0") else -1
 
     def resolved_success_distance(self) -> float:
         """``success_distance``, or the benchmark's."""

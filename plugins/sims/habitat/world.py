@@ -157,7 +157,9 @@ class HabitatWorld(World):
         state.rotation = self._common.quat_from_coeffs(habitat_quat_from_yaw(episode.start_yaw_rad))
         self._agent.set_state(state)
         goals = self.goals(episode)
-        targets = [world_to_habitat(g.view_points) if len(g.view_points) else world_to_habitat(g.position)[None] for g in goals]
+        # habitat-lab's DistanceToGoal (distance_to: VIEW_POINTS) measures to view points only: a goal without
+        # any adds no target (it cannot be reached by stopping near its centre)
+        targets = [world_to_habitat(g.view_points) for g in goals if len(g.view_points)]
         targets_h = np.concatenate(targets).astype(np.float32) if targets else np.zeros((0, 3), np.float32)
         measures = ObjectNavMeasures(lambda p: self._geodesic(p, targets_h), s.resolved_success_distance())
         pos, rot = self._pose()
@@ -196,7 +198,7 @@ class HabitatWorld(World):
             ep["ended"] = True
         else:
             raw = self._sim.step(rig.ACTION_NAMES[action])
-            ep["collisions"] += int(bool(getattr(self._sim, "previous_step_collided", False)))
+            ep["collisions"] += int(bool(raw.get("collided", False)))  # habitat-sim reports it in what step() returns
             ep["measures"].step(self._pose()[0])
         if ep["steps"] >= s.max_episode_steps:
             ep["ended"] = True  # habitat-lab's max_episode_steps: over, and not a STOP
