@@ -70,3 +70,41 @@ def metric_root(tmp_path) -> Path:
     official.dump(tmp_path / "data/datasets/objectnav/hm3d/v2/val/val.json.gz", metric_episodes())
     scene_files(tmp_path, [SID])
     return tmp_path
+
+
+# ------------------------------------------------------------------ the real habitat-sim, on an exported house
+import importlib.util  # noqa: E402
+import os  # noqa: E402
+
+HAVE_HABITAT = importlib.util.find_spec("habitat_sim") is not None
+needs_habitat = pytest.mark.skipif(not HAVE_HABITAT, reason="habitat-sim is not importable here (CI installs the wheel "
+                                   "from ../shared/wheels; users get it from conda: docs/benchmarks.md)")
+REAL_W, REAL_H = 80, 60
+"""Small sensors: llvmpipe renders every pixel on the CPU."""
+
+
+@pytest.fixture(scope="session")
+def exported(tmp_path_factory):
+    """One embedded house and 5 short episodes, exported as a Habitat dataset (navmesh baked with habitat-sim)."""
+    if not HAVE_HABITAT:
+        pytest.skip("habitat-sim is not importable here")
+    os.environ.setdefault("HABITAT_SIM_LOG", "quiet")
+    os.environ.setdefault("MAGNUM_LOG", "quiet")
+    from aecnav_plugins.sims.procedural import ProceduralSettings
+    from aecnav_plugins.sims.procedural.habitat_export import export_habitat
+
+    settings = ProceduralSettings(num_scenes=1, episodes_per_scene=5, start_geodesic_max=8.0, width=REAL_W, height=REAL_H)
+    report = export_habitat(settings, tmp_path_factory.mktemp("habitat") / "export", navmesh=True)
+    report.settings = settings
+    return report
+
+
+@pytest.fixture(scope="session")
+def real_world(exported):
+    """One HabitatWorld on the real habitat-sim for the whole session (its first renderer takes 6-25 s on llvmpipe)."""
+    from aecnav_plugins.sims.habitat import HabitatSettings
+    from aecnav_plugins.sims.habitat.world import HabitatWorld
+
+    world = HabitatWorld(HabitatSettings(dataset="aecnav_procedural", data_root=str(exported.out), width=REAL_W, height=REAL_H))
+    yield world
+    world.close()

@@ -1,15 +1,14 @@
-"""The habitat backend inside the real runner and agent (on the habitat-sim STAND-IN), and against the
-real habitat-sim where it is installed (skipped here, with the reason)."""
+"""The habitat backend inside the real runner and agent: on the habitat-sim STAND-IN, and on the real habitat-sim
+(installed in CI from ../shared/wheels) with an exported embedded house; real HM3D only with AECNAV_HABITAT_DATA."""
 
 from __future__ import annotations
 
-import importlib.util
 import os
 
 import pytest
 
 from aecnav_cli.config import build_config
-from tests.habitat.conftest import SID
+from tests.habitat.conftest import SID, needs_habitat
 
 
 def test_one_episode_through_the_runner_with_the_oracle_perception(standin, metric_root):
@@ -29,9 +28,6 @@ def test_one_episode_through_the_runner_with_the_oracle_perception(standin, metr
     assert result["distance_to_goal"] is not None and result["path_length"] is not None
 
 
-HAVE_HABITAT = importlib.util.find_spec("habitat_sim") is not None
-needs_habitat = pytest.mark.skipif(not HAVE_HABITAT, reason="habitat-sim is not importable here (it ships through conda; "
-                                   "docs/benchmarks.md); the backend's logic is tested on the stand-in")
 
 
 @needs_habitat
@@ -76,3 +72,26 @@ def test_the_standin_is_named_as_such():
 
     assert "STAND-IN" in habitat_sim_standin.__doc__ and habitat_sim_standin.__version__.startswith("standin")
     assert SID.endswith(".basis.glb")
+
+
+@needs_habitat
+def test_aecnav_run_on_the_real_habitat_sim_on_an_exported_house(exported, tmp_path):
+    """The issue's end-to-end check: `aecnav run` with sim.type=habitat on the exported episodes (oracle perception)."""
+    import json
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from aecnav_cli.cli import app
+
+    config = Path(__file__).resolve().parents[2] / "configs" / "default.yaml"
+    out = tmp_path / "run"
+    res = CliRunner().invoke(app, ["run", "-c", str(config), "-n", "5", "-w", "1", "-o", str(out), "--set", "sim.type=habitat",
+                                   "--set", "sim.dataset=aecnav_procedural", "--set", f"sim.data_root={exported.out}",
+                                   "--set", "sim.width=80", "--set", "sim.height=60", "--set", "nav.control.max_steps=150"])
+    assert res.exit_code == 0, res.output[-3000:]
+    recs = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
+    assert len(recs) == 5 and all(r["error"] is None for r in recs)
+    assert any(r["success"] for r in recs), [(r["episode_id"], r["failure_cause"]) for r in recs]
+    assert sum(r["collisions"] for r in recs) > 0  # paths touch walls, and habitat-sim's step() says so
+    assert all(0 < r["steps"] <= 150 for r in recs)
