@@ -20,7 +20,7 @@ import numpy as np
 
 from aecnav_cli.kinds import Action, Detector, Encoder, Observation
 from aecnav_cli.nav.confusers import ConfuserTable, load_confusers
-from aecnav_cli.nav.control import Controller
+from aecnav_cli.nav.control import make_controller
 from aecnav_cli.nav.evidence import Cluster, Evidence
 from aecnav_cli.nav.explore import Explorer
 from aecnav_cli.nav.maps import TopDownMaps
@@ -46,7 +46,7 @@ class Agent:
         self.evidence = Evidence(nav.evidence)
         self.maps = TopDownMaps(nav.map)
         self.explorer = Explorer(nav.explore, nav.map)
-        self.controller = Controller(nav.control, nav.map)
+        self.controller = make_controller(nav.control, nav.map)
         self.timer = StageTimer(STAGES)
         self.goal = ""
         self.confusers: list[str] = []
@@ -93,6 +93,9 @@ class Agent:
             self.evidence.update(detections, obs, gate_open)
 
         xy, yaw = obs.position_xy, obs.yaw_rad
+        observe = getattr(self.controller, "observe", None)  # (tests swap in controllers without it)
+        if observe is not None:
+            observe(obs)  # the frame, for a controller that acts on it (nav.control.type: pointnav)
         with t.stage("scheduling"):
             target = self.evidence.committed()
             stop = self.evidence.should_stop(xy)

@@ -73,6 +73,9 @@ class Controller:
         self._bump_yaws: list[float] = []  # headings whose MOVE_FORWARD failed at the current spot
         self._escape_yaw: float | None = None  # a heading to turn to and try after a bump
 
+    def observe(self, obs) -> None:
+        """The frame of this step, before ``toward`` (the grid follower needs none; ``type: pointnav`` reads its depth)."""
+
     def spinning(self) -> bool:
         """True while the initial 360 deg turn is in progress."""
         return self._spun < self.spin_steps
@@ -230,3 +233,12 @@ class Controller:
             return False
         pts = np.array([p for p, _ in h])
         return float(np.max(np.hypot(*(pts - pts[0]).T))) < self.cfg.stuck_progress
+
+
+def make_controller(cfg: ControlConfig, map_cfg: MapConfig) -> Controller:
+    """The controller ``cfg.type`` names: the grid follower, or VLFM's PointNav policy on its waypoints (imports torch)."""
+    if cfg.type == "pointnav":
+        from aecnav_cli.nav.pointnav_control import PointNavFollower
+
+        return PointNavFollower(cfg, map_cfg)
+    return Controller(cfg, map_cfg)

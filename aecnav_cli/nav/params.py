@@ -6,7 +6,7 @@ the equation it belongs to. They import pydantic only.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -161,6 +161,20 @@ class ControlConfig(_Bounded):
     stuck_steps: int = Field(8, ge=1, description="no progress over this many steps counts as stuck")
     stuck_progress: float = Field(0.1, ge=0.0, description="progress under this many metres over stuck_steps counts as none")
     max_steps: int = Field(500, ge=1, description="step budget of an episode")
+    type: Literal["grid", "pointnav"] = Field(
+        "grid", description="grid: the shortest-path follower on the top-down map (the default); pointnav: VLFM's PointNav "
+        "policy drives to the waypoints of that path, as the paper does (needs pointnav_weights)")
+    pointnav_weights: Optional[str] = Field(
+        None, description="type pointnav: VLFM's checkpoint (data/pointnav_weights.pth) or its plain state dict")
+    pointnav_waypoint_m: float = Field(
+        1.0, gt=0.0, le=10.0, description="type pointnav: the policy's goal is the path point this far ahead, metres")
+
+    @model_validator(mode="after")
+    def _check(self) -> "ControlConfig":
+        if self.type == "pointnav" and not self.pointnav_weights:
+            raise ValueError("type 'pointnav' needs pointnav_weights: VLFM's data/pointnav_weights.pth (docs/benchmarks.md); "
+                             "or use type 'grid'")
+        return self
 
 
 class NavConfig(_Section):

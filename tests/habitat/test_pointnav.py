@@ -135,3 +135,58 @@ def test_reading_a_checkpoint_runs_no_code_from_it(tmp_path):
     torch.save({"state_dict": sd, "config": _Evil(marker)}, tmp_path / "evil.pth")
     policy, _ = load_pointnav(tmp_path / "evil.pth")
     assert not marker.exists()
+
+
+def _drive(world, nav, steps):
+    from aecnav_cli.nav.agent import Agent
+    from aecnav_plugins.detectors.oracle.detector import OracleDetector
+    from aecnav_plugins.encoders.oracle.encoder import OracleEncoder
+
+    agent = Agent(nav, OracleEncoder(), OracleDetector())
+    ep = world.episodes()[0]
+    obs = world.reset(ep, 0)
+    agent.reset(ep.object_category, 0)
+    actions, waypoints_on_path = [], []
+    for _ in range(steps):
+        action = agent.step(obs)
+        actions.append(action)
+        ctl = agent.controller
+        if getattr(ctl, "last_waypoint", None) is not None and ctl.path_cells is not None:
+            path_xy = agent.maps.cell_to_world(ctl.path_cells)
+            waypoints_on_path.append(bool(np.min(np.hypot(*(path_xy - ctl.last_waypoint).T)) < 1e-6))
+        if action == Action.STOP:
+            break
+        obs = world.act(action)
+    return agent, actions, waypoints_on_path, world.metrics()
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_an_episode_driven_by_pointnav_runs_on_the_real_habitat_sim(request, tmp_path):
+    from tests.habitat.conftest import HAVE_HABITAT
+
+    if not HAVE_HABITAT:
+        pytest.skip("habitat-sim is not importable here")
+    from aecnav_cli.nav.params import ControlConfig, NavConfig
+
+    world = request.getfixturevalue("real_world")
+    torch.save(random_state_dict(3), tmp_path / "w.pth")
+    pointnav = NavConfig(control=ControlConfig(type="pointnav", pointnav_weights=str(tmp_path / "w.pth")))
+    agent, actions, on_path, m = _drive(world, pointnav, 40)
+    assert type(agent.controller).__name__ == "PointNavFollower"
+    assert agent.controller.policy_steps > 0  # past the spin, the policy chose the moves
+    assert all(isinstance(a, Action) for a in actions) and m["steps"] == len(actions) - (actions[-1] == Action.STOP)
+    assert on_path and all(on_path)  # its goal is always a waypoint of the grid follower's plan
+    _, reference, _, _ = _drive(world, NavConfig(), 40)  # the grid follower, the reference
+    spin = agent.controller.spin_steps
+    assert actions[:spin] == reference[:spin] == [Action.TURN_LEFT] * spin  # the controllers share the spin
+    assert actions[spin:] != reference[spin:]  # and differ past it: random weights drive differently
+
+
+def test_pointnav_control_without_weights_is_refused_in_one_line():
+    from aecnav_cli.config import build_config
+    from aecnav_cli.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="pointnav_weights") as info:
+        build_config({"sim": {"type": "procedural"}, "encoder": {"type": "oracle"}, "detector": {"type": "oracle"},
+                      "nav": {"control": {"type": "pointnav"}}})
+    assert "\n" not in str(info.value)
