@@ -16,6 +16,8 @@ instead (``benchmarks/frame_cache.py`` measures the hit rate on real episodes). 
 ``--against REF`` (a git ref, e.g. ``main``) also renders every pose of the run with the renderer of
 that commit (``render.py`` and ``adaptive.py`` as they were there), alternating old and new per pose,
 checks that both give identical frames, and prints the same-run CPU-time ratio old / new.
+``--against habitat`` instead times the real habitat-sim (``benchmarks/_habitat_speed.py``) on the same
+houses, exported in Habitat's format, with the same action sequence, rendering on this CPU.
 Prints medians, then one JSON line.
 """
 
@@ -89,7 +91,8 @@ def main() -> None:
     ap.add_argument("--scenes", type=int, default=3)
     ap.add_argument("--full-rays", action="store_true", help="one ray per pixel (adaptive_rays=False) for comparison")
     ap.add_argument("--frame-cache-mb", type=float, default=0.0, help="the world's frame cache, MB (default 0: off, every step renders)")
-    ap.add_argument("--against", metavar="REF", help="also time the renderer of git ref REF on the same poses (same run)")
+    ap.add_argument("--against", metavar="REF", help="also time the renderer of git ref REF on the same poses (same run); "
+                    "'habitat': time habitat-sim on the same houses and actions")
     args = ap.parse_args()
 
     from aecnav_cli.kinds import Action
@@ -139,7 +142,7 @@ def main() -> None:
             step_cpu_ms.append((time.process_time() - tc) * 1e3)
             colour_ms.append((time.perf_counter() - t1) * 1e3)
             cast_ms.append(cast_total[0] - c0)
-            if args.against:
+            if args.against and args.against != "habitat":
                 x, y, yaw = world.agent_pose_house()
                 poses.append((e.scene_id, level_camera_pose(x, y, settings.camera_height, yaw)))
             t = time.perf_counter()
@@ -172,7 +175,13 @@ def main() -> None:
     print(f"a step whose colour nobody reads (oracle perception): {bare:.1f} ms median -> {1e3 / bare:.1f} steps/s")
     print(f"oracle encoder {result['oracle_encoder_ms_median']} ms, detector {result['oracle_detector_ms_median']} ms per frame")
     print(f"default episode set ({n_eps} episodes, {ProceduralSettings().num_scenes} houses) generated in {gen_s:.1f} s")
-    if args.against:
+    if args.against == "habitat":
+        from _habitat_speed import habitat_speed
+
+        result["against"] = a = habitat_speed(settings, pattern, args.steps)
+        print(f"habitat-sim {a['habitat_sim']} on the same houses and actions ({a['sensors']}, gpu_device_id {a['gpu_device_id']}): "
+              f"{a['step_ms_median']} ms/step median -> {a['steps_per_s']} steps/s; renderer start-up {a['startup_s']} s")
+    elif args.against:
         result["against"] = _against(args.against, world, poses)
         a = result["against"]
         print(f"same run, renderer at {a['ref']} vs now on {a['renders']} poses: {a['old_cpu_ms_median']} vs {a['new_cpu_ms_median']} "

@@ -22,10 +22,12 @@ embedded world's instance ids (0 = structure), object ids ``<category>_<id>``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import re
 import shutil
+import struct
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,7 +38,7 @@ import numpy as np
 from aecnav_cli.datasets import ObjectGoal, ObjectNavSet, goals_key, write_objectnav
 from aecnav_cli.errors import AecnavError
 from aecnav_cli.kinds import EpisodeSpec
-from aecnav_plugins.sims.procedural.mesh import HouseMesh
+from aecnav_plugins.sims.procedural.mesh import HouseMesh, export_ply
 from aecnav_plugins.sims.procedural.settings import ProceduralSettings
 
 DATASET = "aecnav_procedural"
@@ -55,30 +57,55 @@ def instance_color(ids: np.ndarray) -> np.ndarray:
     return (np.asarray(ids, np.int64) * _COLOR_MUL) & 0xFFFFFF
 
 
-def _soup(mesh: HouseMesh) -> tuple[np.ndarray, np.ndarray]:
-    """(3T, 3) float32 vertices (one per triangle corner, so a vertex colour is its triangle's) and (T, 3) faces."""
-    v = mesh.vertices[mesh.triangles.reshape(-1)].astype(np.float32)
-    return v, np.arange(len(v), dtype=np.int64).reshape(-1, 3)
+def _vertex_rgba(mesh: HouseMesh, tri_rgb: np.ndarray) -> np.ndarray:
+    """(V, 4) uint8 per-vertex colour from (T, 3) uint8 per-triangle colour (a primitive's vertices are its own)."""
+    out = np.full((len(mesh.vertices), 4), 255, np.uint8)
+    out[mesh.triangles.reshape(-1), :3] = np.repeat(tri_rgb, 3, 0)
+    return out
+
+
+def write_glb(vertices: np.ndarray, triangles: np.ndarray, rgba: np.ndarray, path: Path) -> None:
+    """A glTF 2.0 binary of one triangle mesh with per-vertex colours (COLOR_0), written atomically.
+
+    No materials: glTF's default (white) material times the vertex colour. numpy and json only.
+    """
+    v = np.ascontiguousarray(vertices, "<f4")
+    c = np.ascontiguousarray(rgba, np.uint8)
+    i = np.ascontiguousarray(triangles, "<u4").reshape(-1)
+    blobs = [v.tobytes(), c.tobytes(), i.tobytes()]
+    offsets = np.concatenate([[0], np.cumsum([len(b) for b in blobs])]).tolist()  # each a multiple of 4
+    doc = {"asset": {"version": "2.0", "generator": "aecnav sim export"}, "scene": 0, "scenes": [{"nodes": [0]}],
+           "nodes": [{"mesh": 0}],
+           "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "COLOR_0": 1}, "indices": 2, "mode": 4}]}],
+           "buffers": [{"byteLength": offsets[-1]}],
+           "bufferViews": [{"buffer": 0, "byteOffset": offsets[k], "byteLength": len(b), "target": t}
+                           for k, (b, t) in enumerate(zip(blobs, (34962, 34962, 34963)))],
+           "accessors": [{"bufferView": 0, "componentType": 5126, "count": len(v), "type": "VEC3",
+                          "min": v.min(0).tolist(), "max": v.max(0).tolist()},
+                         {"bufferView": 1, "componentType": 5121, "normalized": True, "count": len(c), "type": "VEC4"},
+                         {"bufferView": 2, "componentType": 5125, "count": len(i), "type": "SCALAR"}]}
+    js = json.dumps(doc, separators=(",", ":")).encode()
+    js += b" " * (-len(js) % 4)
+    binary = b"".join(blobs)
+    total = 12 + 8 + len(js) + 8 + len(binary)
+    data = (struct.pack("<III", 0x46546C67, 2, total) + struct.pack("<II", len(js), 0x4E4F534A) + js
+            + struct.pack("<II", len(binary), 0x004E4942) + binary)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
 
 
 def write_stage_glb(mesh: HouseMesh, path: Path) -> None:
     """The render / collision mesh: house-frame vertices, per-vertex albedo."""
-    import trimesh
-
-    v, f = _soup(mesh)
-    rgb = np.repeat((np.clip(mesh.tri_color, 0, 1) * 255).round().astype(np.uint8), 3, 0)
-    rgba = np.c_[rgb, np.full(len(rgb), 255, np.uint8)]
-    trimesh.Trimesh(v, f, vertex_colors=rgba, process=False).export(path)
+    rgb = (np.clip(mesh.tri_color, 0, 1) * 255).round().astype(np.uint8)
+    write_glb(mesh.vertices, mesh.triangles, _vertex_rgba(mesh, rgb), path)
 
 
 def write_semantic_ply(mesh: HouseMesh, path: Path) -> None:
-    """The semantic mesh: per-vertex colour ``instance_color`` of the triangle's instance."""
-    import trimesh
-
-    v, f = _soup(mesh)
-    c = instance_color(np.repeat(mesh.tri_instance, 3))
-    rgba = np.stack([(c >> 16) & 255, (c >> 8) & 255, c & 255, np.full_like(c, 255)], 1).astype(np.uint8)
-    trimesh.Trimesh(v, f, vertex_colors=rgba, process=False).export(path)
+    """The semantic mesh: per-vertex colour ``instance_color`` of the triangle's instance (mesh.export_ply's format)."""
+    c = instance_color(mesh.tri_instance)
+    rgb = np.stack([(c >> 16) & 255, (c >> 8) & 255, c & 255], 1).astype(np.float32) / 255.0
+    export_ply(dataclasses.replace(mesh, tri_color=rgb), path)
 
 
 def semantic_txt(instances) -> str:
