@@ -29,7 +29,7 @@ class PointNavFollower(Controller):
     """The grid follower's plan, VLFM's PointNav policy's actions. ``policy_steps`` counts the actions the policy chose."""
 
     def __init__(self, cfg: ControlConfig, map_cfg: MapConfig, policy=None):
-        from aecnav_plugins.sims.habitat.pointnav import PointNavController, load_pointnav
+        from aecnav_cli.nav.pointnav_policy import PointNavController, load_pointnav
 
         if policy is None:
             policy, _ = load_pointnav(cfg.pointnav_weights)

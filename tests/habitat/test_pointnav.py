@@ -13,7 +13,7 @@ torch = pytest.importorskip("torch")
 
 from aecnav_cli.errors import ConfigError  # noqa: E402
 from aecnav_cli.kinds import Action  # noqa: E402
-from aecnav_plugins.sims.habitat.pointnav import (  # noqa: E402
+from aecnav_cli.nav.pointnav_policy import (  # noqa: E402
     PointNavController, PointNavPolicy, convert_to_state_dict, load_pointnav, read_checkpoint,
 )
 

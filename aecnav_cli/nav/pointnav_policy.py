@@ -1,4 +1,4 @@
-"""VLFM's PointNav policy (``data/pointnav_weights.pth``) in plain torch, without habitat-baselines.
+"""VLFM's PointNav policy (``data/pointnav_weights.pth``) in plain torch, without habitat-baselines (``nav.control.type: pointnav``).
 
 The paper follows VLFM in using a pretrained PointNav policy for low-level waypoint navigation. VLFM's
 checkpoint was trained with habitat-baselines' VER trainer (config ``ver_pointnav.yaml``): a
