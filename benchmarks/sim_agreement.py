@@ -14,7 +14,8 @@ are the embedded world's own, ``--episodes`` in all), then measures:
 - geodesic start-to-goal distance: habitat-sim's navmesh (MultiGoalShortestPath to the view points)
   against the embedded world's grid (16-connected Dijkstra), relative difference;
 - AECNav's SR and SPL on the same episodes in each world (oracle perception, the paper's parameters),
-  with 95 % house-clustered intervals (``aecnav_cli.bench.stats``), and the collisions in each.
+  with 95 % house-clustered intervals (``aecnav_cli.bench.stats``), the collisions in each, and how far
+  habitat-sim moved the agent on the steps that collided (the embedded world never moves it then).
 
 CPU-heavy: habitat-sim renders on llvmpipe (``gpu_device_id: -1``). Prints a table, then one JSON line.
 docs/benchmarks.md ("The embedded houses in habitat-sim") explains every gap it shows.
@@ -85,17 +86,36 @@ def compare_frames(emb_world, hab_world, emb_specs, hab_specs, n_poses: int, see
             "goal_mask_frames": len(goal_iou)}
 
 
-def run_both(emb_cfg, hab_cfg) -> tuple[list[dict], list[dict], object, object]:
-    """AECNav on every episode in each world (in this process); the runners stay open for the frame comparison."""
+def _watch_collisions(world) -> list[float]:
+    """Wrap ``world.act`` (habitat backend): the planar metres the agent moved on every step that collided."""
+    moved: list[float] = []
+    inner = world.act
+
+    def act(command):
+        before = np.asarray(world._agent.get_state().position, float)
+        n = world._ep["collisions"]
+        obs = inner(command)
+        if world._ep["collisions"] > n:
+            moved.append(float(np.hypot(*(np.asarray(world._agent.get_state().position, float) - before)[[0, 2]])))
+        return obs
+
+    world.act = act
+    return moved
+
+
+def run_both(emb_cfg, hab_cfg) -> tuple[list[dict], list[dict], object, object, list[float]]:
+    """AECNav on every episode in each world (in this process); the runners stay open for the frame comparison.
+    Also returns how far habitat-sim moved the agent on each step that collided."""
     from aecnav_cli.bench.runner import EpisodeRunner
 
-    out = []
-    runners = []
+    out, runners, moved = [], [], []
     for cfg in (emb_cfg, hab_cfg):
         runner = EpisodeRunner(cfg)
         runners.append(runner)
+        if cfg is hab_cfg:
+            moved = _watch_collisions(runner.world)
         out.append([runner.run(spec) for spec in runner.episodes()])
-    return out[0], out[1], runners[0], runners[1]
+    return out[0], out[1], runners[0], runners[1], moved
 
 
 def _rate(recs, key, clusters):
@@ -139,7 +159,7 @@ def main() -> None:
     hab_cfg = build_config({"sim": {"type": "habitat", "dataset": "aecnav_procedural", "data_root": str(report.out),
                                     "width": args.width, "height": args.height}, **common})
     t1 = time.perf_counter()
-    emb, hab, emb_runner, hab_runner = run_both(emb_cfg, hab_cfg)
+    emb, hab, emb_runner, hab_runner, moved = run_both(emb_cfg, hab_cfg)
     runs_s = time.perf_counter() - t1
     assert [r["episode_id"] for r in emb] == [r["episode_id"] for r in hab], "the two worlds list different episodes"
     emb_specs, hab_specs = emb_runner.episodes(), hab_runner.episodes()
@@ -163,6 +183,9 @@ def main() -> None:
         "sr_diff_habitat_minus_embedded": round(d_sr.diff, 4), "sr_diff_ci95": [round(d_sr.lo, 4), round(d_sr.hi, 4)],
         "spl_embedded": spl_e, "spl_embedded_ci95": spl_e_ci, "spl_habitat": spl_h, "spl_habitat_ci95": spl_h_ci,
         "collisions_embedded": int(sum(r["collisions"] for r in emb)), "collisions_habitat": int(sum(r["collisions"] for r in hab)),
+        # a blocked step: habitat-sim moves the agent to the contact point, the embedded world not at all
+        "habitat_collided_steps_moved_2cm_share": round(float(np.mean(np.asarray(moved) >= 0.02)), 4) if moved else None,
+        "habitat_collided_step_moved_median_m": round(float(np.median(moved)), 4) if moved else None,
         "same_outcome_share": round(float(np.mean([a["success"] == b["success"] for a, b in zip(emb, hab)])), 4),
         "errors": int(sum(r["error"] is not None for r in emb + hab)),
         "export_s": round(export_s, 1), "runs_s": round(runs_s, 1), "load_avg_1min": round(os.getloadavg()[0], 2),
