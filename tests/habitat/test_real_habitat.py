@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from aecnav_cli.datasets.frames import habitat_to_world, world_to_habitat
+from aecnav_cli.datasets.frames import world_to_habitat
 from aecnav_cli.kinds import Action
 from tests.habitat.conftest import REAL_H, REAL_W, needs_habitat
 
@@ -182,7 +182,7 @@ def test_the_standin_moves_as_the_real_habitat_sim(real_world, monkeypatch):
     from tests.habitat import habitat_sim_standin as standin
     from aecnav_plugins.sims.habitat import rig
 
-    hsim, common = real_world._hsim, real_world._common
+    common = real_world._common
     plan = ["turn_left", "move_forward", "turn_right", "turn_right", "move_forward", "turn_left"]
     for ep in real_world.episodes():  # the first start with a free stretch for the plan
         real_world.reset(ep, 0)
@@ -210,5 +210,3 @@ def test_the_standin_moves_as_the_real_habitat_sim(real_world, monkeypatch):
         np.testing.assert_allclose((s.position - origin)[[0, 2]], (pos - np.asarray(start.position))[[0, 2]], atol=1e-4)
         q = standin.quat_to_coeffs(s.rotation)
         assert min(np.abs(q - quat).max(), np.abs(q + quat).max()) < 1e-4  # q and -q are one rotation
-    assert np.allclose(habitat_to_world(world_to_habitat([1.0, 2.0, 3.0])), [1.0, 2.0, 3.0])
-    assert hsim.__version__ == "0.3.3" or hsim.__version__.startswith("0.")

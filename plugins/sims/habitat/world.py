@@ -10,7 +10,8 @@ of ``kinds.py`` (``observe.py``); ``truth`` is the semantic sensor, with every i
 this episode's goal (OVON: the child categories' too) named by the episode's category.
 
 ``metrics()``: success, spl, soft_spl, distance_to_goal (m), path_length (m), geodesic_start_to_goal (m),
-stopped, steps, collisions, habitat_sim (its version). ``goal_positions()`` / ``view_points()`` give the
+stopped, steps, collisions (the ``"collided"`` flag of what ``Simulator.step()`` returns), habitat_sim (its version).
+The embedded houses run here too, once exported (``aecnav sim export --format habitat``; ``dataset: aecnav_procedural``). ``goal_positions()`` / ``view_points()`` give the
 current goals in the episode frame, for drawing.
 """
 
