@@ -10,7 +10,8 @@ of ``kinds.py`` (``observe.py``); ``truth`` is the semantic sensor, with every i
 this episode's goal (OVON: the child categories' too) named by the episode's category.
 
 ``metrics()``: success, spl, soft_spl, distance_to_goal (m), path_length (m), geodesic_start_to_goal (m),
-stopped, steps, collisions, habitat_sim (its version). ``goal_positions()`` / ``view_points()`` give the
+stopped, steps, collisions (the ``"collided"`` flag of what ``Simulator.step()`` returns), habitat_sim (its version).
+The embedded houses run here too, once exported (``aecnav sim export --format habitat``; ``dataset: aecnav_procedural``). ``goal_positions()`` / ``view_points()`` give the
 current goals in the episode frame, for drawing.
 """
 
@@ -157,7 +158,9 @@ class HabitatWorld(World):
         state.rotation = self._common.quat_from_coeffs(habitat_quat_from_yaw(episode.start_yaw_rad))
         self._agent.set_state(state)
         goals = self.goals(episode)
-        targets = [world_to_habitat(g.view_points) if len(g.view_points) else world_to_habitat(g.position)[None] for g in goals]
+        # habitat-lab's DistanceToGoal (distance_to: VIEW_POINTS) measures to view points only: a goal without
+        # any adds no target (it cannot be reached by stopping near its centre)
+        targets = [world_to_habitat(g.view_points) for g in goals if len(g.view_points)]
         targets_h = np.concatenate(targets).astype(np.float32) if targets else np.zeros((0, 3), np.float32)
         measures = ObjectNavMeasures(lambda p: self._geodesic(p, targets_h), s.resolved_success_distance())
         pos, rot = self._pose()
@@ -196,7 +199,7 @@ class HabitatWorld(World):
             ep["ended"] = True
         else:
             raw = self._sim.step(rig.ACTION_NAMES[action])
-            ep["collisions"] += int(bool(getattr(self._sim, "previous_step_collided", False)))
+            ep["collisions"] += int(bool(raw.get("collided", False)))  # habitat-sim reports it in what step() returns
             ep["measures"].step(self._pose()[0])
         if ep["steps"] >= s.max_episode_steps:
             ep["ended"] = True  # habitat-lab's max_episode_steps: over, and not a STOP
