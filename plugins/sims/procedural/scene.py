@@ -12,7 +12,7 @@ from aecnav_cli.datasets import ObjectGoal
 from aecnav_plugins.sims.procedural.house import House
 from aecnav_plugins.sims.procedural.mesh import build_mesh
 from aecnav_plugins.sims.procedural.navgrid import NavGrid
-from aecnav_plugins.sims.procedural.render import Renderer
+from aecnav_plugins.sims.procedural.glrender import make_renderer
 
 VIEWPOINT_STRIDE_CELLS = 2
 """View points are kept on a lattice of every 2nd cell (0.1 m): success (< 0.1 m) is unaffected and files stay small."""
@@ -28,14 +28,24 @@ def scene_id_for(seed: int, index: int, layout: str = "flat") -> str:
     return f"procedural/{folder}/house{index:03d}.house.json"
 
 
+def full_height_walls(house: House) -> np.ndarray:
+    """(N, 4) (x0, y0, x1, y1) footprints of the house's floor-to-ceiling wall slabs (not the lintels over doors)."""
+    out = [(w.center[0] - w.size[0] / 2, w.center[1] - w.size[1] / 2, w.center[0] + w.size[0] / 2, w.center[1] + w.size[1] / 2)
+           for w in house.walls if w.kind == "box" and abs(w.yaw) < 1e-9 and w.center[2] - w.size[2] / 2 <= 1e-6
+           and w.center[2] + w.size[2] / 2 >= house.wall_height - 1e-6]
+    return np.array(out, float).reshape(-1, 4)
+
+
 class Scene:
     """A house ready to render and score. Built once per house and cached by the world."""
 
     def __init__(self, house: House, scene_id: str, nav_cell_m: float, agent_radius: float, agent_height: float,
-                 camera_height: float, viewpoint_radius: float, render_threads: int = 0, adaptive_rays: bool = True):
+                 camera_height: float, viewpoint_radius: float, render_threads: int = 0, adaptive_rays: bool = True,
+                 renderer: str = "raster"):
         self.house, self.scene_id = house, scene_id
         self.mesh = build_mesh(house)
-        self.renderer = Renderer(self.mesh, house.grid, render_threads, adaptive_rays)
+        self.renderer = make_renderer(renderer, self.mesh, house.grid, render_threads, adaptive_rays, full_height_walls(house),
+                                      house.wall_height)
         self.nav = NavGrid(house, nav_cell_m, agent_radius, agent_height)
         self.camera_height, self.viewpoint_radius = camera_height, viewpoint_radius
         self._goals: dict[str, list[ObjectGoal]] = {}

@@ -33,7 +33,7 @@ the last place; JSON floats round-trip exactly, so a cached set starts every epi
 generated one does, to the bit."""
 CACHE_ENV = "AECNAV_CACHE_DIR"
 NOT_IN_KEY = frozenset({
-    "width", "height", "hfov_deg", "depth_min", "depth_max", "render_threads", "adaptive_rays", "frame_cache_mb",
+    "width", "height", "hfov_deg", "depth_min", "depth_max", "render_threads", "adaptive_rays", "renderer", "frame_cache_mb",
     "action_duration_s", "sighting_min_fraction", "episodes_file",
 })
 """Settings that shape only the frames and the scoring, not the houses or the episodes (so a 160x120 and a

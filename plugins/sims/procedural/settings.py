@@ -77,12 +77,19 @@ class ProceduralSettings(BaseModel):
     nav_cell_m: float = Field(0.05, gt=0.0, le=0.2, description="cell size of the navigation grid (collisions, geodesics), metres")
     action_duration_s: float = Field(0.25, gt=0.0, description="simulated time a discrete action takes, seconds (for Observation.stamp_s)")
     render_threads: int = Field(
-        1, ge=0, le=1024, description="ray-casting threads; 0 lets open3d use every core. 1 because the runner parallelises over episodes "
+        1, ge=0, le=1024, description="rendering threads (open3d's ray casting; llvmpipe's LP_NUM_THREADS when the "
+        "environment does not set it); 0 lets open3d use every core. 1 because the runner parallelises over episodes "
         "(one world per worker process) and extra threads then only oversubscribe the cores"
+    )
+    renderer: Literal["raster", "raycast"] = Field(
+        "raster", description="'raster': OpenGL through EGL (Mesa's llvmpipe on a machine without a GPU), about 3x faster "
+        "at 640x480 on one core; 'raycast': open3d's Embree ray caster, the renderer before it (used, with a one-line notice, "
+        "where OpenGL through EGL is unavailable). Both give planar depth, instance and room ids and the shaded colour; "
+        "their frames differ only at a few edge pixels and in the last bit of some shading (tests/sims/test_renderers_agree.py)"
     )
     adaptive_rays: bool = Field(
         True, description="cast every other pixel and refine only where neighbours hit different triangles (about 3.5x fewer rays; "
-        "exact except for features under 2 px); False casts every pixel"
+        "exact except for features under 2 px); False casts every pixel. Ray caster only"
     )
     frame_cache_mb: float = Field(
         90.0, ge=0.0, le=4096.0, description="memory for an LRU of rendered frames keyed by scene and exact pose, MB "

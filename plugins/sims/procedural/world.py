@@ -92,7 +92,7 @@ class ProceduralWorld(World):
                                        gen.max_rooms if gen else s.max_rooms,
                                        (gen.private_rooms if gen else s.private_rooms) == "leaf", layout=m.group(2) or "flat")
             self._scenes[scene_id] = Scene(house, scene_id, s.nav_cell_m, s.agent_radius, s.agent_height, s.camera_height,
-                                           s.viewpoint_radius, s.render_threads, s.adaptive_rays)
+                                           s.viewpoint_radius, s.render_threads, s.adaptive_rays, s.renderer)
         return self._scenes[scene_id]
 
     def _set_source(self) -> Path | None:

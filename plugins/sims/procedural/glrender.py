@@ -1,0 +1,278 @@
+"""The rasterising camera: OpenGL through EGL (Mesa's llvmpipe on a machine without a GPU) via moderngl.
+
+One draw writes planar depth, instance and room ids (the geometry pass); the colour is a second draw
+of the same triangles, run when the frame's RGB is first read (`GLDeferredRgb`), which tests against
+the geometry pass's depth buffer so each pixel is shaded once. Both shaders are in `glshaders.py`.
+
+The projection puts the centre of pixel column u at image x = u (``CameraIntrinsics``: cx = (W - 1) / 2),
+as the ray caster's rays do, and the depth written is the interpolated camera-frame z, so depth stays
+metric and planar (z-depth, as Habitat). Segment queries (`first_instance`, used for the goals' view
+points) stay with the ray caster, so the episodes do not depend on the renderer.
+
+The context is one per process (created on first use, again in a forked child); llvmpipe reads its
+thread count (``LP_NUM_THREADS``) when the context is made, so `gl_context` sets it from
+``render_threads`` unless the environment already does.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+
+from aecnav_cli.kinds import CameraIntrinsics
+from aecnav_plugins.sims.procedural.glcull import select_triangles, triangle_boxes, visible_cells, wall_blocks
+from aecnav_plugins.sims.procedural.glshaders import COLOUR, GEOMETRY, VERTEX
+from aecnav_plugins.sims.procedural.mesh import HouseMesh
+from aecnav_plugins.sims.procedural.render import Renderer
+
+N_TEXTURES = 9
+"""Texture ids 0 to 8 (``parts.TEX_*``)."""
+NEAR_M, FAR_M = 0.02, 200.0
+"""Clip planes of the projection: nearer than any surface the 0.18 m agent can face (everything under
+``depth_min`` reads 0 anyway), farther than any house."""
+
+_CTX: dict = {}  # pid -> moderngl.Context
+_FAILED: list[str] = []
+
+
+class GLUnavailable(RuntimeError):
+    """No OpenGL 3.3 context through EGL here (no moderngl, no libEGL, no driver)."""
+
+
+def gl_context(threads: int = 1):
+    """This process's moderngl context (EGL, standalone); raises `GLUnavailable` with the reason."""
+    pid = os.getpid()
+    if pid in _CTX:
+        return _CTX[pid]
+    if _FAILED:
+        raise GLUnavailable(_FAILED[0])
+    if threads > 0:
+        os.environ.setdefault("LP_NUM_THREADS", str(int(threads)))
+    try:
+        import moderngl
+
+        ctx = moderngl.create_standalone_context(require=330, backend="egl")
+    except Exception as exc:  # ImportError, no libEGL, no display device: all mean "use the ray caster"
+        _FAILED.append(f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else 'no context'}")
+        raise GLUnavailable(_FAILED[0]) from None
+    _CTX.clear()  # a context inherited through fork is not usable here
+    _CTX[pid] = ctx
+    return ctx
+
+
+def gl_available() -> tuple[bool, str]:
+    """(whether the rasteriser can run here, why not)."""
+    try:
+        gl_context()
+        return True, ""
+    except GLUnavailable as exc:
+        return False, str(exc)
+
+
+def make_renderer(kind: str, mesh: HouseMesh, room_grid: np.ndarray, nthreads: int = 1, adaptive: bool = True,
+                  walls_xy: np.ndarray | None = None, wall_height_m: float | None = None) -> Renderer:
+    """The renderer of ``sim.renderer`` (``raster`` or ``raycast``); ``raster`` falls back to the ray caster,
+    with a one-line notice, where OpenGL through EGL is unavailable. walls_xy and wall_height_m: see `GLRenderer`."""
+    if kind == "raster":
+        try:
+            gl_context(nthreads)
+            return GLRenderer(mesh, room_grid, nthreads, adaptive, walls_xy, wall_height_m)
+        except GLUnavailable as exc:
+            if len(_FAILED) == 1:
+                _FAILED.append("noticed")
+                print(f"notice: sim.renderer 'raster' needs OpenGL 3.3 through EGL ({exc}); using the ray caster "
+                      "(sim.renderer: raycast)", file=sys.stderr)
+    elif kind != "raycast":
+        raise ValueError(f"unknown renderer '{kind}' (raster, raycast)")
+    return Renderer(mesh, room_grid, nthreads, adaptive)
+
+
+def _vertex_data(mesh: HouseMesh, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-corner (3 T,) records of the triangles in ``order``: position, the triangle's unit normal, its albedo
+    (float32), and (texture, instance) int32."""
+    v = mesh.vertices[mesh.triangles[order].astype(np.int64)]  # (T, 3, 3)
+    n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    floats = np.concatenate([v, np.repeat(n[:, None], 3, 1), np.repeat(mesh.tri_color[order][:, None], 3, 1)], 2)
+    ints = np.repeat(np.stack([mesh.tri_tex[order], mesh.tri_instance[order]], 1)[:, None], 3, 1)
+    return np.ascontiguousarray(floats.reshape(-1, 9), np.float32), np.ascontiguousarray(ints.reshape(-1, 2), np.int32)
+
+
+_PROGRAMS: dict = {}  # id(context) -> (geometry program, [colour program of each texture])
+
+
+def _programs(ctx):
+    """The context's shader programs, compiled once: the geometry pass, and the colour pass once per texture
+    (llvmpipe runs both sides of a branch that differs across a SIMD group, so one program per texture shades
+    each pixel with its own texture alone)."""
+    if id(ctx) not in _PROGRAMS:
+        geo = ctx.program(vertex_shader=VERTEX, fragment_shader=GEOMETRY)
+        col = [ctx.program(vertex_shader=VERTEX, fragment_shader=COLOUR.replace("#version 330\n", f"#version 330\n#define TEX {k}\n", 1))
+               for k in range(N_TEXTURES)]
+        _PROGRAMS[id(ctx)] = (geo, col)
+    return _PROGRAMS[id(ctx)]
+
+
+class GLRenderer(Renderer):
+    """`Renderer`'s frames by rasterisation: the same channels and conventions, the ray caster kept for segment queries."""
+
+    def __init__(self, mesh: HouseMesh, room_grid: np.ndarray, nthreads: int = 1, adaptive: bool = False,
+                 walls_xy: np.ndarray | None = None, wall_height_m: float | None = None):
+        """walls_xy (N, 4) (x0, y0, x1, y1) and wall_height_m: the house's floor-to-ceiling wall slabs, for the
+        cull of what a level camera cannot see (`glcull`); without them every triangle is drawn."""
+        super().__init__(mesh, room_grid, nthreads, adaptive)
+        ctx = self.ctx = gl_context(nthreads)
+        rows, cols = self.room_grid.shape
+        order = np.argsort(mesh.tri_tex, kind="stable")  # triangles grouped by texture: one colour draw per texture
+        self._tex = np.ascontiguousarray(mesh.tri_tex[order], np.int32)
+        self._all_counts = 3 * np.bincount(self._tex, minlength=N_TEXTURES).astype(np.int64)
+        self._counts = self._all_counts.copy()
+        self._cull = None
+        if walls_xy is not None and wall_height_m is not None:
+            corners = mesh.vertices[mesh.triangles[order].astype(np.int64)]
+            self._cull = (*wall_blocks(walls_xy, rows, cols), triangle_boxes(corners, rows, cols), float(wall_height_m))
+            self._mark = np.zeros((rows, cols), np.uint8)
+        self._index = np.arange(3 * len(mesh.triangles), dtype=np.int32)
+        self._ibo = ctx.buffer(self._index.tobytes())
+        self._culled = False  # whether the index buffer holds a culled list (else every triangle)
+        self._geo, self._col = _programs(ctx)
+        floats, ints = _vertex_data(mesh, order)
+        self._vbo_f, self._vbo_i = ctx.buffer(floats.tobytes()), ctx.buffer(ints.tobytes())
+        content = [(self._vbo_f, "3f 3f 3f", "pos", "normal", "albedo"), (self._vbo_i, "2i", "tex_inst")]
+        self._vao_geo = ctx.vertex_array(self._geo, content, index_buffer=self._ibo, index_element_size=4, skip_errors=True)
+        self._vao_col = [ctx.vertex_array(p, content, index_buffer=self._ibo, index_element_size=4, skip_errors=True)
+                         for p in self._col]
+        grid = np.ascontiguousarray(self.room_grid.astype(np.int32))
+        self._rooms = ctx.texture((grid.shape[1], grid.shape[0]), 1, grid.tobytes(), dtype="i4")
+        self._rooms.filter = (ctx.NEAREST, ctx.NEAREST)
+        self._size: tuple[int, int] | None = None
+        self._drawn = None  # (camera, pose bytes) of the geometry pass the depth buffer holds
+
+    def release_buffers(self) -> None:
+        """Free the per-resolution framebuffers (about 4 MB at 640 x 480); the next render makes them again."""
+        super().release_buffers()
+        if self._size is not None:
+            for obj in (*self._fbos, *self._targets):
+                obj.release()
+        self._size, self._drawn = None, None
+
+    def _framebuffers(self, camera: CameraIntrinsics) -> None:
+        """Targets of this resolution: depth (f4), instance (i4), room + 1 (i2), colour (RGBA8) and a depth buffer."""
+        size = (camera.width, camera.height)
+        if self._size != size:
+            self.release_buffers()
+            ctx = self.ctx
+            depth, inst, room, rgb, zbuf = (ctx.texture(size, 1, dtype="f4"), ctx.texture(size, 1, dtype="i4"),
+                                             ctx.texture(size, 1, dtype="i2"), ctx.texture(size, 4), ctx.depth_texture(size))
+            self._targets = (depth, inst, room, rgb, zbuf)
+            # cleared to 0 (no hit: depth 0, instance 0, room 0 - 1 = -1); integer targets take a clear value's bits
+            self._fbos = (ctx.framebuffer([depth, inst, room], zbuf), ctx.framebuffer([rgb], zbuf))
+            self._size = size
+
+    def _uniforms(self, prog, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> None:
+        view = np.eye(4)
+        view[:3, :3], view[:3, 3] = R.T, -R.T @ origin
+        prog["cam_from_house"].write(view.T.astype(np.float32).tobytes())  # GLSL reads matrices column by column
+        a, b = (FAR_M + NEAR_M) / (FAR_M - NEAR_M), -2 * FAR_M * NEAR_M / (FAR_M - NEAR_M)
+        prog["proj"].value = (2 * camera.fx / camera.width, 2 * camera.fy / camera.height, a, b)
+
+    def render_deferred(self, camera: CameraIntrinsics, pose_house_from_cam: np.ndarray) -> dict:
+        """`render`'s frame with its colour not drawn yet: ``rgb`` is a `GLDeferredRgb` (``.array()`` draws it)."""
+        self._framebuffers(camera)
+        R = np.array(pose_house_from_cam[:3, :3], np.float64)
+        origin = np.array(pose_house_from_cam[:3, 3], np.float64)
+        ctx, fbo = self.ctx, self._fbos[0]
+        fbo.use()
+        fbo.clear(0.0, depth=1.0)
+        ctx.enable(ctx.DEPTH_TEST)
+        ctx.depth_func = "<"
+        self._uniforms(self._geo, camera, R, origin)
+        self._geo["depth_range"].value = (camera.depth_min_m, camera.depth_max_m)
+        self._geo["room_grid"].value = 0
+        self._rooms.use(0)
+        self._select(camera, R, origin)
+        self._vao_geo.render(vertices=int(self._counts.sum()))
+        self._drawn = (camera, R.tobytes(), origin.tobytes())
+        h, w = camera.height, camera.width
+        depth, inst, room = np.empty((h, w), np.float32), np.empty((h, w), np.int32), np.empty((h, w), np.int16)
+        self._targets[0].read_into(depth)
+        self._targets[1].read_into(inst)
+        self._targets[2].read_into(room)
+        np.subtract(room, 1, out=room)
+        self.last_ray_share = 0.0
+        return {"rgb": GLDeferredRgb(self, camera, R, origin), "depth_m": depth, "instance_ids": inst, "room_ids": room}
+
+    def _select(self, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> None:
+        """Fill the index buffer with the triangles the camera may see (all of them unless the camera is level,
+        under the ceiling and over the plan); both passes of a frame draw this list."""
+        level = self._cull is not None and abs(R[2, 1] + 1.0) < 1e-6 and 0.0 < origin[2] < self._cull[3]
+        if level:
+            vert, horiz, boxes, _ = self._cull
+            xu = (np.arange(camera.width) - camera.cx) / camera.fx
+            dirs = np.ascontiguousarray(np.outer(xu, R[:2, 0]) + R[:2, 2])
+            visible_cells(float(origin[0]), float(origin[1]), dirs, vert, horiz, self._mark)
+            level = bool(self._mark.any())
+        if level:
+            n = select_triangles(boxes, self._tex, self._mark, self._index, self._counts)
+            self._ibo.write(self._index[:n].tobytes())
+            self._culled = True
+        elif self._culled:
+            self._ibo.write(np.arange(len(self._index), dtype=np.int32).tobytes())
+            self._counts[:] = self._all_counts
+            self._culled = False
+
+    def colour(self, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> np.ndarray:
+        """(H, W, 3) uint8 of the pose (R, origin): drawn over the geometry pass's depth when it holds this pose,
+        else with a depth pass of its own."""
+        self._framebuffers(camera)
+        ctx, fbo = self.ctx, self._fbos[1]
+        fbo.use()
+        reuse = self._drawn == (camera, R.tobytes(), origin.tobytes())
+        if not reuse:
+            fbo.clear(0.0, depth=1.0)
+        ctx.enable(ctx.DEPTH_TEST)
+        ctx.depth_func = "<=" if reuse else "<"
+        if not reuse:
+            self._select(camera, R, origin)
+        first = 0
+        for prog, vao, count in zip(self._col, self._vao_col, self._counts):
+            if count:
+                self._uniforms(prog, camera, R, origin)
+                vao.render(vertices=int(count), first=first)
+            first += int(count)
+        out = np.empty((camera.height, camera.width, 3), np.uint8)
+        fbo.read_into(out, components=3, alignment=1)
+        return out
+
+
+class GLDeferredRgb:
+    """The colour of one rasterised frame, drawn on its first read (`array`) from the frame's pose.
+
+    ``nbytes``, ``copy`` and ``shape`` are what `FrameCache` and the world ask of a frame's colour, as of
+    `render.DeferredRgb`; a copy shares the pose and copies an image already drawn.
+    """
+
+    __slots__ = ("_renderer", "_pose", "_rgb", "shape")
+
+    def __init__(self, renderer: GLRenderer, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray):
+        self._renderer, self._pose, self._rgb = renderer, (camera, R, origin), None
+        self.shape = (camera.height, camera.width, 3)
+
+    def array(self) -> np.ndarray:
+        """(H, W, 3) uint8, drawn now if it was not yet."""
+        if self._rgb is None:
+            self._rgb = self._renderer.colour(*self._pose)
+        return self._rgb
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held: the image once drawn, else the pose's."""
+        return self._rgb.nbytes if self._rgb is not None else 96
+
+    def copy(self) -> "GLDeferredRgb":
+        out = GLDeferredRgb.__new__(GLDeferredRgb)
+        out._renderer, out._pose, out.shape = self._renderer, self._pose, self.shape
+        out._rgb = None if self._rgb is None else self._rgb.copy()
+        return out
