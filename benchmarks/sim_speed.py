@@ -1,6 +1,7 @@
 """Speed of the embedded world: simulator steps per second (render + collision) and the share in ray casting.
 
     python benchmarks/sim_speed.py [--width 640 --height 480 --threads 1 --steps 200 --scenes 3 --full-rays]
+                                   [--renderer raster|raycast] [--compare raster,raycast,naive | --compare none]
                                    [--frame-cache-mb MB] [--against REF]
 
 Runs a fixed action sequence (forward, forward, left, forward, right, ...) through ``--scenes``
@@ -16,6 +17,13 @@ instead (``benchmarks/frame_cache.py`` measures the hit rate on real episodes). 
 ``--against REF`` (a git ref, e.g. ``main``) also renders every pose of the run with the renderer of
 that commit (``render.py`` and ``adaptive.py`` as they were there), alternating old and new per pose,
 checks that both give identical frames, and prints the same-run CPU-time ratio old / new.
+``--renderer`` picks the world's renderer for the main measurement (default: the setting's default,
+the OpenGL rasteriser; ``--threads 1`` then holds llvmpipe to one thread, LP_NUM_THREADS=1). Then
+``--compare`` steps one world per renderer through the same actions in lockstep, each step's order
+rotated, and reports them side by side: ``raster``, ``raycast`` (the ray caster's adaptive rays) and
+``naive`` (the ray caster with one open3d ray per pixel, the plain full-frame cast); the JSON line's
+``compare`` holds their medians and ``step_over_naive`` the first one's step over the naive one's.
+Pin the process to one core for the one-core figures: ``taskset -c 0 python benchmarks/sim_speed.py``.
 Prints medians, then one JSON line.
 """
 
@@ -80,6 +88,46 @@ def _against(ref: str, world, poses: list) -> dict:
             "old_over_new": round(old / new, 3), "identical_frames": bool(same)}
 
 
+COMPARE_KINDS = {"raster": {"renderer": "raster"}, "raycast": {"renderer": "raycast", "adaptive_rays": True},
+                 "naive": {"renderer": "raycast", "adaptive_rays": False}}
+"""The renderers ``--compare`` can put side by side: sim settings of each."""
+
+
+def compare_renderers(kinds: list[str], settings, steps: int, pattern: list) -> dict:
+    """Step one world per renderer of ``kinds`` through the same actions in lockstep (the order rotated each step);
+    per renderer the median wall and CPU ms of a step with its colour read, and of the step alone."""
+    from aecnav_plugins.sims.procedural.world import ProceduralWorld
+
+    worlds = {k: ProceduralWorld(settings.model_copy(update=COMPARE_KINDS[k])) for k in kinds}
+    times = {k: {"step": [], "cpu": [], "bare": []} for k in kinds}
+    episodes = next(iter(worlds.values())).episodes()
+    for e in episodes:
+        for w in worlds.values():
+            w.reset(e, 0).rgb  # compile, build buffers and the house outside the timing
+        for i in range(steps):
+            order = kinds[i % len(kinds):] + kinds[:i % len(kinds)]
+            for k in order:
+                t, tc = time.perf_counter(), time.process_time()
+                obs = worlds[k].act(pattern[i % len(pattern)])
+                t1 = time.perf_counter()
+                obs.rgb
+                t2, tc2 = time.perf_counter(), time.process_time()
+                times[k]["step"].append((t2 - t) * 1e3)
+                times[k]["cpu"].append((tc2 - tc) * 1e3)
+                times[k]["bare"].append((t1 - t) * 1e3)
+    kind_of = {k: type(w.scene(episodes[0].scene_id).renderer).__name__ for k, w in worlds.items()}
+    for w in worlds.values():
+        w.close()
+    out = {k: {"renderer_class": kind_of[k], "step_ms_median": round(float(np.median(v["step"])), 2),
+               "step_cpu_ms_median": round(float(np.median(v["cpu"])), 2),
+               "steps_per_s": round(1e3 / float(np.median(v["step"])), 1),
+               "step_without_colour_ms_median": round(float(np.median(v["bare"])), 2)} for k, v in times.items()}
+    if "naive" in out and kinds[0] != "naive":
+        out["step_over_naive"] = round(out[kinds[0]]["step_ms_median"] / out["naive"]["step_ms_median"], 3)
+        out["step_cpu_over_naive"] = round(out[kinds[0]]["step_cpu_ms_median"] / out["naive"]["step_cpu_ms_median"], 3)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--width", type=int, default=640)
@@ -88,9 +136,16 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=200, help="steps per scene")
     ap.add_argument("--scenes", type=int, default=3)
     ap.add_argument("--full-rays", action="store_true", help="one ray per pixel (adaptive_rays=False) for comparison")
+    ap.add_argument("--renderer", choices=["raster", "raycast"], help="the world's renderer (default: the setting's, raster)")
+    ap.add_argument("--compare", default="raster,raycast,naive",
+                    help="renderers to step side by side in lockstep after the main measurement (comma-separated of "
+                    f"{', '.join(COMPARE_KINDS)}; 'none' skips)")
     ap.add_argument("--frame-cache-mb", type=float, default=0.0, help="the world's frame cache, MB (default 0: off, every step renders)")
     ap.add_argument("--against", metavar="REF", help="also time the renderer of git ref REF on the same poses (same run)")
     args = ap.parse_args()
+    kinds = [] if args.compare.strip().lower() == "none" else [k.strip() for k in args.compare.split(",") if k.strip()]
+    if unknown := [k for k in kinds if k not in COMPARE_KINDS]:
+        ap.error(f"--compare: unknown renderer(s) {unknown}; choose from {', '.join(COMPARE_KINDS)} or 'none'")
 
     from aecnav_cli.kinds import Action
     from aecnav_plugins.detectors.oracle.detector import OracleDetector
@@ -104,8 +159,10 @@ def main() -> None:
     gen_s = time.perf_counter() - t0
     gen_world.close()
 
+    chosen = {"renderer": args.renderer} if args.renderer else {}
     settings = ProceduralSettings(num_scenes=args.scenes, episodes_per_scene=1, width=args.width, height=args.height,
-                                  render_threads=args.threads, adaptive_rays=not args.full_rays, frame_cache_mb=args.frame_cache_mb)
+                                  render_threads=args.threads, adaptive_rays=not args.full_rays, frame_cache_mb=args.frame_cache_mb,
+                                  **chosen)
     world = ProceduralWorld(settings)
     episodes = world.episodes()
     cast_total = [0.0]  # ms spent in RaycastingScene.cast_rays, accumulated
@@ -154,7 +211,8 @@ def main() -> None:
     bare = float(np.median(np.subtract(step_ms, colour_ms)))
     fc = world.frame_cache
     result = {
-        "benchmark": "sim_speed", "width": args.width, "height": args.height, "threads": args.threads, "adaptive_rays": not args.full_rays,
+        "benchmark": "sim_speed", "renderer": settings.renderer,
+        "renderer_class": type(world.scene(episodes[0].scene_id).renderer).__name__, "width": args.width, "height": args.height, "threads": args.threads, "adaptive_rays": not args.full_rays,
         "steps": len(step_ms), "step_ms_median": round(step, 2), "steps_per_s": round(1e3 / step, 1),
         "step_cpu_ms_median": round(step_cpu, 2), "steps_per_cpu_s": round(1e3 / step_cpu, 1),
         "frame_cache_mb": settings.frame_cache_mb, "frame_cache_hit_rate": round(fc.hit_rate, 4),
@@ -164,8 +222,8 @@ def main() -> None:
         "episode_set_generation_s": round(gen_s, 2), "episode_set_size": n_eps,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cpus", "load_avg_1min": round(os.getloadavg()[0], 2),
     }
-    print(f"render + collision: {step:.1f} ms/step median -> {1e3 / step:.1f} steps/s at {args.width}x{args.height}, "
-          f"{args.threads or 'all'} ray-casting thread(s)")
+    print(f"render + collision ({result['renderer_class']}): {step:.1f} ms/step median -> {1e3 / step:.1f} steps/s at "
+          f"{args.width}x{args.height}, {args.threads or 'all'} rendering thread(s)")
     print(f"CPU time: {step_cpu:.1f} ms/step median -> {1e3 / step_cpu:.1f} steps per CPU second; "
           f"frame cache ({settings.frame_cache_mb:g} MB) hit rate {100 * fc.hit_rate:.1f} %")
     print(f"ray casting: {cast:.1f} ms median ({100 * cast / step:.0f} % of a step); colour shading {result['colour_ms_median']} ms")
@@ -177,6 +235,15 @@ def main() -> None:
         a = result["against"]
         print(f"same run, renderer at {a['ref']} vs now on {a['renders']} poses: {a['old_cpu_ms_median']} vs {a['new_cpu_ms_median']} "
               f"CPU ms median per render, {a['old_over_new']}x; identical frames: {a['identical_frames']}")
+    if kinds:
+        base = settings.model_copy(update={"frame_cache_mb": 0.0})
+        result["compare"] = c = compare_renderers(kinds, base, args.steps, pattern)
+        print(f"side by side in lockstep ({args.steps} steps x {len(episodes)} houses each, colour read):")
+        for k in kinds:
+            print(f"  {k:8s} ({c[k]['renderer_class']}): {c[k]['step_ms_median']:.2f} ms/step ({c[k]['steps_per_s']} steps/s), "
+                  f"CPU {c[k]['step_cpu_ms_median']:.2f} ms; without the colour {c[k]['step_without_colour_ms_median']:.2f} ms")
+        if "step_over_naive" in c:
+            print(f"  {kinds[0]} / naive full-frame cast: {c['step_over_naive']} (wall), {c['step_cpu_over_naive']} (CPU)")
     print(json.dumps(result))
 
 

@@ -3,20 +3,36 @@
 import math
 
 import numpy as np
+import pytest
 
 from aecnav_cli.kinds import CameraIntrinsics
 from aecnav_plugins.sims.procedural.mesh import build_mesh
 from aecnav_plugins.sims.procedural.placement import WALL_HALF_M
+from aecnav_plugins.sims.procedural.glrender import GLRenderer, gl_available, make_renderer
 from aecnav_plugins.sims.procedural.render import Renderer
+from aecnav_plugins.sims.procedural.scene import full_height_walls
 from aecnav_plugins.sims.procedural.parts import Instance, box
 from aecnav_cli.datasets.frames import level_camera_pose
 from tests.sims.layouts import empty_room
 
 CAM = CameraIntrinsics.from_hfov(160, 120, 79.0)
+KIND = "raycast"
+
+
+@pytest.fixture(autouse=True, params=["raycast", "raster"])
+def renderer_kind(request):
+    """Every camera test runs on both renderers (the rasteriser where OpenGL through EGL is available)."""
+    global KIND
+    if request.param == "raster" and not gl_available()[0]:
+        pytest.skip(f"no OpenGL through EGL here: {gl_available()[1]}")
+    KIND = request.param
+    yield request.param
+    KIND = "raycast"
 
 
 def _render(house, x, y, yaw, cam=CAM):
-    r = Renderer(build_mesh(house), house.grid, nthreads=1)
+    r = make_renderer(KIND, build_mesh(house), house.grid, 1, True, full_height_walls(house), house.wall_height)
+    assert type(r) is (GLRenderer if KIND == "raster" else Renderer)
     T = level_camera_pose(x, y, 0.88, yaw)
     return r.render(cam, T), T
 
@@ -83,7 +99,9 @@ def test_custom_resolution_and_fov_change_the_intrinsics_not_the_geometry():
     assert abs(cam.hfov_deg - 60.0) < 1e-9
 
 
-def test_adaptive_rays_render_the_same_frame_as_one_ray_per_pixel():
+def test_adaptive_rays_render_the_same_frame_as_one_ray_per_pixel(renderer_kind):
+    if renderer_kind != "raycast":
+        pytest.skip("the ray caster's own option")
     from aecnav_plugins.sims.procedural.house import generate_house
     from aecnav_plugins.sims.procedural.navgrid import NavGrid
 

@@ -94,3 +94,32 @@ def test_the_ray_caster_stays_selectable_and_an_unknown_renderer_is_named():
     assert type(make_renderer("raycast", mesh, house.grid)) is Renderer
     with pytest.raises(ValueError, match="unknown renderer 'vulkan'"):
         make_renderer("vulkan", mesh, house.grid)
+
+
+def test_the_wall_cull_drops_nothing_a_pixel_sees_and_a_tilted_camera_draws_everything():
+    """Frames with the cull of what full-height walls hide equal, bit for bit, the frames of every triangle
+    drawn; a camera that is not level (the cull does not apply) still draws the ray caster's frame."""
+    rng = np.random.default_rng(7)
+    house = generate_house(0, 7)
+    mesh, nav = build_mesh(house), NavGrid(house)
+    culled = make_renderer("raster", mesh, house.grid, 1, True, full_height_walls(house), house.wall_height)
+    plain, old = make_renderer("raster", mesh, house.grid, 1, True), Renderer(mesh, house.grid, 1, True)
+    cells = np.argwhere(nav.navigable)
+    drawn = []
+    for _ in range(40):
+        x, y = nav.to_xy(cells[rng.integers(len(cells))])
+        T = level_camera_pose(x, y, 0.88, rng.uniform(-math.pi, math.pi))
+        a, b = culled.render(CAM, T), plain.render(CAM, T)
+        drawn.append(culled._counts.sum() / plain._counts.sum())
+        for ch in a:
+            assert np.array_equal(a[ch], b[ch]), ch
+    assert np.mean(drawn) < 0.6  # the cull does drop what the walls hide
+    for pitch in (-0.35, 0.3):
+        x, y = nav.to_xy(cells[rng.integers(len(cells))])
+        T = level_camera_pose(x, y, 0.88, rng.uniform(-math.pi, math.pi))
+        c, s = math.cos(pitch), math.sin(pitch)
+        T[:3, :3] = T[:3, :3] @ np.array([[1, 0, 0], [0, c, -s], [0, s, c]])  # about the camera's x axis
+        a, b = old.render(CAM, T), culled.render(CAM, T)
+        assert culled._counts.sum() == plain._counts.sum()
+        assert np.mean(np.abs(a["depth_m"] - b["depth_m"]) <= 3e-3) > 0.99
+        assert np.mean(a["instance_ids"] == b["instance_ids"]) > 0.99

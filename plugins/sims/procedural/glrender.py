@@ -11,7 +11,8 @@ points) stay with the ray caster, so the episodes do not depend on the renderer.
 
 The context is one per process (created on first use, again in a forked child); llvmpipe reads its
 thread count (``LP_NUM_THREADS``) when the context is made, so `gl_context` sets it from
-``render_threads`` unless the environment already does.
+``render_threads`` unless the environment already does: 1 thread is ``LP_NUM_THREADS=0``, llvmpipe
+rasterising in the calling thread (with 1 it hands each frame to a thread of its own and waits).
 """
 
 from __future__ import annotations
@@ -23,12 +24,16 @@ import numpy as np
 
 from aecnav_cli.kinds import CameraIntrinsics
 from aecnav_plugins.sims.procedural.glcull import select_triangles, triangle_boxes, visible_cells, wall_blocks
+from aecnav_plugins.sims.procedural.glmesh import LOOKUP_ROOM, outward_corners, triangle_rooms, vertex_data
 from aecnav_plugins.sims.procedural.glshaders import COLOUR, GEOMETRY, VERTEX
 from aecnav_plugins.sims.procedural.mesh import HouseMesh
 from aecnav_plugins.sims.procedural.render import Renderer
 
 N_TEXTURES = 9
 """Texture ids 0 to 8 (``parts.TEX_*``)."""
+FRONT_FACE = "cw"
+"""The winding of a triangle facing the camera: counter-clockwise in the image, which the projection
+mirrors (camera y down onto NDC y up, so that the first framebuffer row is the image's top row)."""
 NEAR_M, FAR_M = 0.02, 200.0
 """Clip planes of the projection: nearer than any surface the 0.18 m agent can face (everything under
 ``depth_min`` reads 0 anyway), farther than any house."""
@@ -48,8 +53,8 @@ def gl_context(threads: int = 1):
         return _CTX[pid]
     if _FAILED:
         raise GLUnavailable(_FAILED[0])
-    if threads > 0:
-        os.environ.setdefault("LP_NUM_THREADS", str(int(threads)))
+    if threads > 0:  # one thread: llvmpipe rasterises in the calling thread (0 extra threads), no hand-off to wait for
+        os.environ.setdefault("LP_NUM_THREADS", str(int(threads) if threads > 1 else 0))
     try:
         import moderngl
 
@@ -89,28 +94,20 @@ def make_renderer(kind: str, mesh: HouseMesh, room_grid: np.ndarray, nthreads: i
     return Renderer(mesh, room_grid, nthreads, adaptive)
 
 
-def _vertex_data(mesh: HouseMesh, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-corner (3 T,) records of the triangles in ``order``: position, the triangle's unit normal, its albedo
-    (float32), and (texture, instance) int32."""
-    v = mesh.vertices[mesh.triangles[order].astype(np.int64)]  # (T, 3, 3)
-    n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-    floats = np.concatenate([v, np.repeat(n[:, None], 3, 1), np.repeat(mesh.tri_color[order][:, None], 3, 1)], 2)
-    ints = np.repeat(np.stack([mesh.tri_tex[order], mesh.tri_instance[order]], 1)[:, None], 3, 1)
-    return np.ascontiguousarray(floats.reshape(-1, 9), np.float32), np.ascontiguousarray(ints.reshape(-1, 2), np.int32)
+_PROGRAMS: dict = {}  # id(context) -> ([geometry program: room per triangle, room per pixel], [colour program of each texture])
 
 
-_PROGRAMS: dict = {}  # id(context) -> (geometry program, [colour program of each texture])
+def _define(src: str, name: str, value: int) -> str:
+    return src.replace("#version 330\n", f"#version 330\n#define {name} {value}\n", 1)
 
 
 def _programs(ctx):
-    """The context's shader programs, compiled once: the geometry pass, and the colour pass once per texture
-    (llvmpipe runs both sides of a branch that differs across a SIMD group, so one program per texture shades
-    each pixel with its own texture alone)."""
+    """The context's shader programs, compiled once: the geometry pass with the room per triangle and per pixel,
+    and the colour pass once per texture (llvmpipe runs both sides of a branch that differs across a SIMD group,
+    so a program of its own for each case does each pixel's work alone)."""
     if id(ctx) not in _PROGRAMS:
-        geo = ctx.program(vertex_shader=VERTEX, fragment_shader=GEOMETRY)
-        col = [ctx.program(vertex_shader=VERTEX, fragment_shader=COLOUR.replace("#version 330\n", f"#version 330\n#define TEX {k}\n", 1))
-               for k in range(N_TEXTURES)]
+        geo = [ctx.program(vertex_shader=VERTEX, fragment_shader=_define(GEOMETRY, "LOOKUP", k)) for k in (0, 1)]
+        col = [ctx.program(vertex_shader=VERTEX, fragment_shader=_define(COLOUR, "TEX", k)) for k in range(N_TEXTURES)]
         _PROGRAMS[id(ctx)] = (geo, col)
     return _PROGRAMS[id(ctx)]
 
@@ -125,23 +122,27 @@ class GLRenderer(Renderer):
         super().__init__(mesh, room_grid, nthreads, adaptive)
         ctx = self.ctx = gl_context(nthreads)
         rows, cols = self.room_grid.shape
-        order = np.argsort(mesh.tri_tex, kind="stable")  # triangles grouped by texture: one colour draw per texture
-        self._tex = np.ascontiguousarray(mesh.tri_tex[order], np.int32)
-        self._all_counts = 3 * np.bincount(self._tex, minlength=N_TEXTURES).astype(np.int64)
+        corners = outward_corners(mesh)
+        rooms = triangle_rooms(corners, self.room_grid)
+        # triangles grouped by (room looked up per pixel, texture): one geometry draw per program, one colour draw per group
+        group = (rooms == LOOKUP_ROOM).astype(np.int32) * N_TEXTURES + mesh.tri_tex.astype(np.int32)
+        order = np.argsort(group, kind="stable")
+        self._group = np.ascontiguousarray(group[order], np.int32)
+        self._all_counts = 3 * np.bincount(self._group, minlength=2 * N_TEXTURES).astype(np.int64)
         self._counts = self._all_counts.copy()
         self._cull = None
         if walls_xy is not None and wall_height_m is not None:
-            corners = mesh.vertices[mesh.triangles[order].astype(np.int64)]
-            self._cull = (*wall_blocks(walls_xy, rows, cols), triangle_boxes(corners, rows, cols), float(wall_height_m))
+            self._cull = (*wall_blocks(walls_xy, rows, cols), triangle_boxes(corners[order], rows, cols), float(wall_height_m))
             self._mark = np.zeros((rows, cols), np.uint8)
         self._index = np.arange(3 * len(mesh.triangles), dtype=np.int32)
         self._ibo = ctx.buffer(self._index.tobytes())
         self._culled = False  # whether the index buffer holds a culled list (else every triangle)
         self._geo, self._col = _programs(ctx)
-        floats, ints = _vertex_data(mesh, order)
+        floats, ints = vertex_data(mesh, corners, rooms, order)
         self._vbo_f, self._vbo_i = ctx.buffer(floats.tobytes()), ctx.buffer(ints.tobytes())
-        content = [(self._vbo_f, "3f 3f 3f", "pos", "normal", "albedo"), (self._vbo_i, "2i", "tex_inst")]
-        self._vao_geo = ctx.vertex_array(self._geo, content, index_buffer=self._ibo, index_element_size=4, skip_errors=True)
+        content = [(self._vbo_f, "3f 3f 3f", "pos", "normal", "albedo"), (self._vbo_i, "3i", "tex_inst")]
+        self._vao_geo = [ctx.vertex_array(p, content, index_buffer=self._ibo, index_element_size=4, skip_errors=True)
+                         for p in self._geo]
         self._vao_col = [ctx.vertex_array(p, content, index_buffer=self._ibo, index_element_size=4, skip_errors=True)
                          for p in self._col]
         grid = np.ascontiguousarray(self.room_grid.astype(np.int32))
@@ -186,14 +187,21 @@ class GLRenderer(Renderer):
         ctx, fbo = self.ctx, self._fbos[0]
         fbo.use()
         fbo.clear(0.0, depth=1.0)
-        ctx.enable(ctx.DEPTH_TEST)
+        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
+        ctx.front_face = FRONT_FACE
         ctx.depth_func = "<"
-        self._uniforms(self._geo, camera, R, origin)
-        self._geo["depth_range"].value = (camera.depth_min_m, camera.depth_max_m)
-        self._geo["room_grid"].value = 0
         self._rooms.use(0)
         self._select(camera, R, origin)
-        self._vao_geo.render(vertices=int(self._counts.sum()))
+        first = 0
+        for lookup, (prog, vao) in enumerate(zip(self._geo, self._vao_geo)):
+            count = int(self._counts[lookup * N_TEXTURES:(lookup + 1) * N_TEXTURES].sum())
+            if count:
+                self._uniforms(prog, camera, R, origin)
+                prog["depth_range"].value = (camera.depth_min_m, camera.depth_max_m)
+                if lookup:
+                    prog["room_grid"].value = 0
+                vao.render(vertices=count, first=first)
+            first += count
         self._drawn = (camera, R.tobytes(), origin.tobytes())
         h, w = camera.height, camera.width
         depth, inst, room = np.empty((h, w), np.float32), np.empty((h, w), np.int32), np.empty((h, w), np.int16)
@@ -215,7 +223,7 @@ class GLRenderer(Renderer):
             visible_cells(float(origin[0]), float(origin[1]), dirs, vert, horiz, self._mark)
             level = bool(self._mark.any())
         if level:
-            n = select_triangles(boxes, self._tex, self._mark, self._index, self._counts)
+            n = select_triangles(boxes, self._group, self._mark, self._index, self._counts)
             self._ibo.write(self._index[:n].tobytes())
             self._culled = True
         elif self._culled:
@@ -232,12 +240,14 @@ class GLRenderer(Renderer):
         reuse = self._drawn == (camera, R.tobytes(), origin.tobytes())
         if not reuse:
             fbo.clear(0.0, depth=1.0)
-        ctx.enable(ctx.DEPTH_TEST)
+        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
+        ctx.front_face = FRONT_FACE
         ctx.depth_func = "<=" if reuse else "<"
         if not reuse:
             self._select(camera, R, origin)
         first = 0
-        for prog, vao, count in zip(self._col, self._vao_col, self._counts):
+        for g, count in enumerate(self._counts):
+            prog, vao = self._col[g % N_TEXTURES], self._vao_col[g % N_TEXTURES]
             if count:
                 self._uniforms(prog, camera, R, origin)
                 vao.render(vertices=int(count), first=first)

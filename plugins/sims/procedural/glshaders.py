@@ -13,12 +13,12 @@ uniform vec4 proj;  // (2 fx / W, 2 fy / H, A, B): clip = (px x, py y, A z + B, 
 in vec3 pos;
 in vec3 normal;
 in vec3 albedo;
-in ivec2 tex_inst;  // (texture id, instance id)
+in ivec3 tex_inst;  // (texture id, instance id, room id or -2: the room of each pixel's hit point)
 out float z_cam;
 out vec3 p_house;
 flat out vec3 n_flat;
 flat out vec3 c_flat;
-flat out ivec2 ti_flat;
+flat out ivec3 ti_flat;
 invariant gl_Position;  // the colour pass tests against the geometry pass's depth buffer
 void main() {
     vec4 pc = cam_from_house * vec4(pos, 1.0);
@@ -40,16 +40,20 @@ in float z_cam;
 in vec3 p_house;
 flat in vec3 n_flat;
 flat in vec3 c_flat;
-flat in ivec2 ti_flat;
+flat in ivec3 ti_flat;
 layout(location = 0) out float depth_out;
 layout(location = 1) out int inst_out;
 layout(location = 2) out int room_out;  // room id + 1: the target is cleared to 0
 void main() {
     float t = z_cam;
     depth_out = t < depth_range.x ? 0.0 : min(t, depth_range.y);
+#if LOOKUP  // a triangle over cells of several rooms: the room of the hit point's cell
     ivec2 cell = ivec2(floor(p_house.x), floor(p_house.y));
     ivec2 size = textureSize(room_grid, 0);
     int room = (cell.x >= 0 && cell.y >= 0 && cell.x < size.x && cell.y < size.y) ? texelFetch(room_grid, cell, 0).r : -1;
+#else  // every cell under the triangle is of one room
+    int room = ti_flat.z;
+#endif
     inst_out = ti_flat.y;
     room_out = room + 1;
 }
@@ -61,7 +65,7 @@ in float z_cam;
 in vec3 p_house;
 flat in vec3 n_flat;
 flat in vec3 c_flat;
-flat in ivec2 ti_flat;
+flat in ivec3 ti_flat;
 layout(location = 0) out vec4 rgb_out;
 
 float hash2(float ix, float iy) {

@@ -85,6 +85,8 @@ class HouseMesh:
     """(T, 3) float32 albedo in [0, 1]."""
     tri_tex: np.ndarray
     """(T,) int32 texture id (parts.TEX_*)."""
+    tri_part: np.ndarray | None = None
+    """(T,) int32 index of the primitive (a convex box, cylinder or sphere) each triangle belongs to."""
 
 
 def build_mesh(house: House) -> HouseMesh:
@@ -97,9 +99,9 @@ def build_mesh(house: House) -> HouseMesh:
     items.append((Part("box", (sx / 2, sy / 2, house.wall_height + 0.01), (sx + 0.2, sy + 0.2, 0.02), (0.93, 0.93, 0.9), TEX_PLASTER), 0))
     for inst in house.instances:
         items += [(p, inst.id) for p in inst.parts]
-    verts, tris, inst_ids, colors, texs = [], [], [], [], []
+    verts, tris, inst_ids, colors, texs, parts = [], [], [], [], [], []
     n = 0
-    for p, iid in items:
+    for k, (p, iid) in enumerate(items):
         v, t = part_triangles(p)
         verts.append(v)
         tris.append(t + n)
@@ -107,8 +109,9 @@ def build_mesh(house: House) -> HouseMesh:
         inst_ids.append(np.full(len(t), iid, np.int32))
         colors.append(np.repeat(np.asarray(p.color, np.float32)[None], len(t), 0))
         texs.append(np.full(len(t), p.tex, np.int32))
+        parts.append(np.full(len(t), k, np.int32))
     return HouseMesh(np.concatenate(verts).astype(np.float32), np.concatenate(tris).astype(np.uint32),
-                     np.concatenate(inst_ids), np.concatenate(colors), np.concatenate(texs))
+                     np.concatenate(inst_ids), np.concatenate(colors), np.concatenate(texs), np.concatenate(parts))
 
 
 def export_ply(mesh: HouseMesh, path: str | Path) -> Path:
