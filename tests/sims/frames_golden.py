@@ -1,8 +1,9 @@
 """Golden frames of the embedded renderer: fixed houses and poses, recorded once, compared by a test.
 
 The houses are stored as their JSON specs (``data/golden_houses/``), so a change to the procedural
-generator does not move the fixture; what the fixture pins is mesh building, ray casting, adaptive
-refinement and shading. Re-record only for an intended change of the images:
+generator does not move the fixture; what the fixture pins is mesh building, both renderers (the
+OpenGL rasteriser, the default, and the ray caster with its adaptive refinement) and shading.
+Re-record only for an intended change of the images:
 
     python -m tests.sims.frames_golden   # rewrites tests/sims/data/golden_frames.npz
 """
@@ -49,8 +50,12 @@ def frames(houses: dict) -> dict[str, np.ndarray]:
     """Every fixture frame as ``{f"{house}/{res}/{mode}/{pose}/{channel}": array}``.
 
     160 x 120 at every pose with adaptive rays, 640 x 480 at the first pose of each room with adaptive
-    rays and at one pose per house with one ray per pixel.
+    rays and at one pose per house with one ray per pixel; the rasteriser (mode ``raster``) at 160 x 120
+    at every pose and 640 x 480 at two poses per house, where OpenGL through EGL is available.
     """
+    from aecnav_plugins.sims.procedural.glrender import gl_available, make_renderer
+    from aecnav_plugins.sims.procedural.scene import full_height_walls
+
     from aecnav_cli.kinds import CameraIntrinsics
     from aecnav_plugins.sims.procedural.mesh import build_mesh
     from aecnav_plugins.sims.procedural.render import Renderer
@@ -61,6 +66,7 @@ def frames(houses: dict) -> dict[str, np.ndarray]:
     for name, house in houses.items():
         mesh = build_mesh(house)
         adaptive, exact = Renderer(mesh, house.grid, 1, True), Renderer(mesh, house.grid, 1, False)
+        raster = make_renderer("raster", mesh, house.grid, 1, True, full_height_walls(house), house.wall_height) if gl_available()[0] else None
         for i, (x, y, yaw) in enumerate(poses(house)):
             T = level_camera_pose(x, y, 0.88, yaw)
             jobs = [("160x120", "adaptive", adaptive, small)]
@@ -68,6 +74,10 @@ def frames(houses: dict) -> dict[str, np.ndarray]:
                 jobs.append(("640x480", "adaptive", adaptive, full))
             if i == 1:
                 jobs.append(("640x480", "full", exact, full))
+            if raster is not None:
+                jobs.append(("160x120", "raster", raster, small))
+                if i in (1, 6):
+                    jobs.append(("640x480", "raster", raster, full))
             for res, mode, renderer, cam in jobs:
                 f = renderer.render(cam, T)
                 for ch in CHANNELS:
@@ -76,11 +86,15 @@ def frames(houses: dict) -> dict[str, np.ndarray]:
 
 
 def host_cpu() -> str:
-    """LLVM's name of this CPU and whether it has the FMA and AVX-512 instructions numba may use."""
+    """LLVM's name of this CPU, whether it has the FMA and AVX-512 instructions numba may use, and the OpenGL
+    driver (llvmpipe compiles the shaders for the host too, and another Mesa may round differently)."""
     import llvmlite.binding as llvm
 
+    from aecnav_plugins.sims.procedural.glrender import gl_available, gl_context
+
     feats = llvm.get_host_cpu_features()
-    return f"{llvm.get_host_cpu_name()} fma={bool(feats.get('fma'))} avx512f={bool(feats.get('avx512f'))}"
+    gl = gl_context().info["GL_VERSION"] if gl_available()[0] else "none"
+    return f"{llvm.get_host_cpu_name()} fma={bool(feats.get('fma'))} avx512f={bool(feats.get('avx512f'))} gl={gl}"
 
 
 DEPTH_ROUNDING_M = 1e-5

@@ -1,11 +1,12 @@
-"""The renderer's observations are pinned: RGB, depth, instance and room ids of fixed poses in three
-stored houses, at 160 x 120 and 640 x 480, adaptive and one-ray-per-pixel, equal the recorded frames
+"""The renderers' observations are pinned: RGB, depth, instance and room ids of fixed poses in three
+stored houses, at 160 x 120 and 640 x 480, rasterised, ray cast adaptively and one ray per pixel, equal the recorded frames
 bit for bit on the CPU they were recorded on (``frames_golden.py`` records them), and within float
 rounding on another one."""
 
 import numpy as np
 import pytest
 
+from aecnav_plugins.sims.procedural.glrender import gl_available
 from tests.sims.frames_golden import CPU, FRAMES, differences, frames, host_cpu, load_houses
 
 
@@ -20,16 +21,19 @@ def golden():
         return {k: d[k] for k in d.files}
 
 
-def test_fixture_covers_three_houses_both_resolutions_and_both_ray_modes(golden):
+def test_fixture_covers_three_houses_both_resolutions_and_both_renderers(golden):
     keys = {k.rsplit("/", 2)[0] for k in golden}
     assert {k.split("/")[0] for k in keys} == {"seed0-house000", "seed0-house005", "seed0-house007"}
-    assert {k.split("/", 1)[1] for k in keys} == {"160x120/adaptive", "640x480/adaptive", "640x480/full"}
-    assert len(golden) >= 4 * 60
+    assert {k.split("/", 1)[1] for k in keys} == {"160x120/adaptive", "640x480/adaptive", "640x480/full", "160x120/raster",
+                                                 "640x480/raster"}
+    assert len(golden) >= 4 * 120
 
 
 def test_every_frame_equals_the_recorded_one(rendered, golden):
     recorded_on, here = CPU.read_text().strip(), host_cpu()
     exact = recorded_on == here
+    if not gl_available()[0]:  # the rasteriser's frames are not made here: compare the ray caster's
+        golden = {k: v for k, v in golden.items() if "/raster/" not in k}
     assert sorted(rendered) == sorted(golden)
     bad = [f"{k}: {why}" for k, want in golden.items() if (why := differences(rendered[k], want, k, exact))]
     how = "bit for bit" if exact else "within rounding"

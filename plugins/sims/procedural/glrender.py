@@ -39,7 +39,8 @@ NEAR_M, FAR_M = 0.02, 200.0
 ``depth_min`` reads 0 anyway), farther than any house."""
 
 _CTX: dict = {}  # pid -> moderngl.Context
-_FAILED: list[str] = []
+_FAILED: list[str] = []  # why no context could be made (tried once per process)
+_NOTICED: list[bool] = []  # the fallback's notice is printed once per process
 
 
 class GLUnavailable(RuntimeError):
@@ -85,8 +86,8 @@ def make_renderer(kind: str, mesh: HouseMesh, room_grid: np.ndarray, nthreads: i
             gl_context(nthreads)
             return GLRenderer(mesh, room_grid, nthreads, adaptive, walls_xy, wall_height_m)
         except GLUnavailable as exc:
-            if len(_FAILED) == 1:
-                _FAILED.append("noticed")
+            if not _NOTICED:
+                _NOTICED.append(True)
                 print(f"notice: sim.renderer 'raster' needs OpenGL 3.3 through EGL ({exc}); using the ray caster "
                       "(sim.renderer: raycast)", file=sys.stderr)
     elif kind != "raycast":

@@ -1,0 +1,44 @@
+"""Where OpenGL through EGL is unavailable (macOS, a machine without Mesa's EGL), ``sim.renderer: raster``
+falls back to the ray caster with a one-line notice, once per process, and the world still runs."""
+
+import numpy as np
+import pytest
+
+from aecnav_plugins.sims.procedural import glrender
+from aecnav_plugins.sims.procedural.house import generate_house
+from aecnav_plugins.sims.procedural.mesh import build_mesh
+from aecnav_plugins.sims.procedural.render import Renderer
+from aecnav_plugins.sims.procedural.world import ProceduralWorld
+
+
+def _no_gl(monkeypatch):
+    monkeypatch.setattr(glrender, "_CTX", {})
+    monkeypatch.setattr(glrender, "_FAILED", ["OSError: libEGL.so.1: cannot open shared object file"])
+    monkeypatch.setattr(glrender, "_NOTICED", [])
+
+
+def test_raster_falls_back_to_the_ray_caster_with_one_notice(monkeypatch, capsys):
+    _no_gl(monkeypatch)
+    house = generate_house(0, 0)
+    mesh = build_mesh(house)
+    assert glrender.gl_available() == (False, "OSError: libEGL.so.1: cannot open shared object file")
+    first = glrender.make_renderer("raster", mesh, house.grid)
+    second = glrender.make_renderer("raster", mesh, house.grid)
+    assert type(first) is Renderer and type(second) is Renderer
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("notice: sim.renderer 'raster' needs OpenGL 3.3 through EGL")
+    assert "libEGL.so.1" in err[0] and "sim.renderer: raycast" in err[0]
+
+
+@pytest.mark.slow  # builds a world of its own (about 10 s)
+def test_the_world_runs_on_the_fallback(monkeypatch, capsys, small_settings):
+    _no_gl(monkeypatch)
+    world = ProceduralWorld(small_settings)
+    try:
+        ep = world.episodes()[0]
+        obs = world.reset(ep, 0)
+        assert type(world.scene(ep.scene_id).renderer) is Renderer
+        assert obs.rgb.shape == (120, 160, 3) and np.isfinite(obs.depth_m).all()
+    finally:
+        world.close()
+    assert "notice: sim.renderer 'raster'" in capsys.readouterr().err
