@@ -109,6 +109,9 @@ def _programs(ctx):
     if id(ctx) not in _PROGRAMS:
         geo = [ctx.program(vertex_shader=VERTEX, fragment_shader=_define(GEOMETRY, "LOOKUP", k)) for k in (0, 1)]
         col = [ctx.program(vertex_shader=VERTEX, fragment_shader=_define(COLOUR, "TEX", k)) for k in range(N_TEXTURES)]
+        for prog in (*geo, *col):
+            prog["Camera"].binding = 0
+        geo[1]["room_grid"].value = 0  # texture unit 0
         _PROGRAMS[id(ctx)] = (geo, col)
     return _PROGRAMS[id(ctx)]
 
@@ -141,6 +144,7 @@ class GLRenderer(Renderer):
         self._geo, self._col = _programs(ctx)
         floats, ints = vertex_data(mesh, corners, rooms, order)
         self._vbo_f, self._vbo_i = ctx.buffer(floats.tobytes()), ctx.buffer(ints.tobytes())
+        self._ubo = ctx.buffer(reserve=24 * 4)
         content = [(self._vbo_f, "3f 3f 3f", "pos", "normal", "albedo"), (self._vbo_i, "3i", "tex_inst")]
         self._vao_geo = [ctx.vertex_array(p, content, index_buffer=self._ibo, index_element_size=4, skip_errors=True)
                          for p in self._geo]
@@ -173,12 +177,14 @@ class GLRenderer(Renderer):
             self._fbos = (ctx.framebuffer([depth, inst, room], zbuf), ctx.framebuffer([rgb], zbuf))
             self._size = size
 
-    def _uniforms(self, prog, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> None:
+    def _uniforms(self, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> None:
+        """Write the frame's camera (pose, projection, depth range) to the uniform block every program reads."""
         view = np.eye(4)
         view[:3, :3], view[:3, 3] = R.T, -R.T @ origin
-        prog["cam_from_house"].write(view.T.astype(np.float32).tobytes())  # GLSL reads matrices column by column
         a, b = (FAR_M + NEAR_M) / (FAR_M - NEAR_M), -2 * FAR_M * NEAR_M / (FAR_M - NEAR_M)
-        prog["proj"].value = (2 * camera.fx / camera.width, 2 * camera.fy / camera.height, a, b)
+        block = np.concatenate([view.T.ravel(), [2 * camera.fx / camera.width, 2 * camera.fy / camera.height, a, b],
+                                [camera.depth_min_m, camera.depth_max_m, 0.0, 0.0]])  # std140: GLSL reads matrices by column
+        self._ubo.write(block.astype(np.float32).tobytes())
 
     def render_deferred(self, camera: CameraIntrinsics, pose_house_from_cam: np.ndarray) -> dict:
         """`render`'s frame with its colour not drawn yet: ``rgb`` is a `GLDeferredRgb` (``.array()`` draws it)."""
@@ -192,15 +198,13 @@ class GLRenderer(Renderer):
         ctx.front_face = FRONT_FACE
         ctx.depth_func = "<"
         self._rooms.use(0)
+        self._ubo.bind_to_uniform_block(0)
+        self._uniforms(camera, R, origin)
         self._select(camera, R, origin)
         first = 0
         for lookup, (prog, vao) in enumerate(zip(self._geo, self._vao_geo)):
             count = int(self._counts[lookup * N_TEXTURES:(lookup + 1) * N_TEXTURES].sum())
             if count:
-                self._uniforms(prog, camera, R, origin)
-                prog["depth_range"].value = (camera.depth_min_m, camera.depth_max_m)
-                if lookup:
-                    prog["room_grid"].value = 0
                 vao.render(vertices=count, first=first)
             first += count
         self._drawn = (camera, R.tobytes(), origin.tobytes())
@@ -244,13 +248,14 @@ class GLRenderer(Renderer):
         ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
         ctx.front_face = FRONT_FACE
         ctx.depth_func = "<=" if reuse else "<"
+        self._ubo.bind_to_uniform_block(0)
+        self._uniforms(camera, R, origin)
         if not reuse:
             self._select(camera, R, origin)
         first = 0
         for g, count in enumerate(self._counts):
             prog, vao = self._col[g % N_TEXTURES], self._vao_col[g % N_TEXTURES]
             if count:
-                self._uniforms(prog, camera, R, origin)
                 vao.render(vertices=int(count), first=first)
             first += int(count)
         out = np.empty((camera.height, camera.width, 3), np.uint8)

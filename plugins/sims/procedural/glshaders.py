@@ -8,8 +8,11 @@ the kernel mixes float32 and float64, so a few pixels near a texture threshold d
 
 VERTEX = """
 #version 330
-uniform mat4 cam_from_house;
-uniform vec4 proj;  // (2 fx / W, 2 fy / H, A, B): clip = (px x, py y, A z + B, z), camera x right, y down, z forward
+layout(std140) uniform Camera {  // one buffer for every program, written once a frame
+    mat4 cam_from_house;
+    vec4 proj;  // (2 fx / W, 2 fy / H, A, B): clip = (px x, py y, A z + B, z), camera x right, y down, z forward
+    vec4 depth_range;  // (depth_min, depth_max, 0, 0) m
+};
 in vec3 pos;
 in vec3 normal;
 in vec3 albedo;
@@ -35,7 +38,11 @@ void main() {
 GEOMETRY = """
 #version 330
 uniform isampler2D room_grid;  // (rows = y metres, cols = x metres) room id per 1 m cell, -1 outside
-uniform vec2 depth_range;  // (depth_min, depth_max) m
+layout(std140) uniform Camera {
+    mat4 cam_from_house;
+    vec4 proj;
+    vec4 depth_range;
+};
 in float z_cam;
 in vec3 p_house;
 flat in vec3 n_flat;
