@@ -14,8 +14,8 @@ The world's frame cache is off (``--frame-cache-mb 0``) unless asked for: this m
 and the fixed sequence, which repeats a pose whenever a move is blocked, would time cache hits
 instead (``benchmarks/frame_cache.py`` measures the hit rate on real episodes). Step times are wall clock and, in
 ``*_cpu_*`` fields, this process's CPU time, which other load on the machine inflates less.
-``--against REF`` (a git ref, e.g. ``main``) also renders every pose of the run with the renderer of
-that commit (``render.py`` and ``adaptive.py`` as they were there), alternating old and new per pose,
+``--against REF`` (a git ref, e.g. ``main``) also renders every pose of the run with the ray caster of
+that commit (``render.py`` and ``adaptive.py`` as they were there) and today's, alternating old and new per pose,
 checks that both give identical frames, and prints the same-run CPU-time ratio old / new.
 ``--renderer`` picks the world's renderer for the main measurement (default: the setting's default,
 the OpenGL rasteriser; ``--threads 1`` then holds llvmpipe to one thread, LP_NUM_THREADS=1). Then
@@ -68,15 +68,20 @@ def _renderer_at(ref: str):
 
 def _against(ref: str, world, poses: list) -> dict:
     """Render every (scene_id, pose) with the renderer at ``ref`` and the current one, alternating; CPU ms medians."""
+    from aecnav_plugins.sims.procedural.render import Renderer
+
     Old = _renderer_at(ref)
-    old_r, new_ms, old_ms, same = {}, [], [], True
+    old_r, new_r, new_ms, old_ms, same = {}, {}, [], [], True
     for k, (scene_id, T) in enumerate(poses):
         scene = world.scene(scene_id)
         if scene_id not in old_r:
             r = scene.renderer
             old_r[scene_id] = Old(r.mesh, r.room_grid, r.nthreads, r.adaptive)
             old_r[scene_id].render(world.camera, T)  # compile and build buffers outside the timing
-        pair = [(old_r[scene_id], old_ms), (scene.renderer, new_ms)]
+            # the ray caster of today against the one at REF, whichever renderer the run's world uses
+            new_r[scene_id] = r if type(r) is Renderer else Renderer(r.mesh, r.room_grid, r.nthreads, r.adaptive)
+            new_r[scene_id].render(world.camera, T)
+        pair = [(old_r[scene_id], old_ms), (new_r[scene_id], new_ms)]
         frames = []
         for r, acc in pair if k % 2 else pair[::-1]:
             t = time.process_time()

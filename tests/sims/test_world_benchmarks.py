@@ -38,8 +38,22 @@ def test_rounded_key_recovers_the_pose_in_mm_and_microradians():
 @pytest.mark.slow
 def test_sim_speed_runs_and_matches_the_renderer_of_head():
     out = subprocess.run([sys.executable, str(BENCH / "sim_speed.py"), "--width", "48", "--height", "36", "--steps", "4",
-                          "--scenes", "1", "--against", "HEAD"], capture_output=True, text=True, timeout=600)
+                          "--scenes", "1", "--against", "HEAD", "--compare", "raster,raycast,naive"],
+                         capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     result = json.loads(out.stdout.strip().splitlines()[-1])
     assert result["benchmark"] == "sim_speed" and result["steps"] == 4 and result["frame_cache_mb"] == 0
     assert result["against"]["identical_frames"] is True and result["against"]["renders"] == 4
+    c = result["compare"]  # the renderers side by side, each the class it names
+    want = {"raster": "GLRenderer", "raycast": "Renderer", "naive": "Renderer"}
+    if result["renderer_class"] != "GLRenderer":  # no OpenGL through EGL here: the rasteriser fell back
+        want["raster"] = "Renderer"
+    assert {k: c[k]["renderer_class"] for k in want} == want
+    assert c["step_over_naive"] == pytest.approx(c["raster"]["step_ms_median"] / c["naive"]["step_ms_median"], abs=2e-3)
+    assert all(c[k]["step_ms_median"] > 0 for k in want)
+
+
+def test_sim_speed_names_an_unknown_renderer_to_compare():
+    out = subprocess.run([sys.executable, str(BENCH / "sim_speed.py"), "--compare", "raster,vulkan"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "--compare: unknown renderer(s) ['vulkan']" in out.stderr
