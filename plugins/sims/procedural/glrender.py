@@ -139,11 +139,23 @@ class GLRenderer(Renderer):
             self._cull = (*wall_blocks(walls_xy, rows, cols), triangle_boxes(corners[order], rows, cols), float(wall_height_m))
             self._mark = np.zeros((rows, cols), np.uint8)
         self._index = np.arange(3 * len(mesh.triangles), dtype=np.int32)
-        self._ibo = ctx.buffer(self._index.tobytes())
-        self._culled = False  # whether the index buffer holds a culled list (else every triangle)
         self._geo, self._col = _programs(ctx)
-        floats, ints = vertex_data(mesh, corners, rooms, order)
+        self._order, self._tri_rooms = order, rooms
+        self._gl_mesh: tuple | None = None  # the house's GL buffers, made on the first render (`_mesh_buffers`)
+        self._size: tuple[int, int] | None = None
+        self._drawn = None  # (camera, pose bytes) of the geometry pass the depth buffer holds
+
+    def _mesh_buffers(self) -> None:
+        """Make the house's vertex, index, uniform buffers and room texture if they are not made (about 1.5 MB
+        for an HM3D-sized house: made when the house is first rendered, let go by `release_buffers`)."""
+        if self._gl_mesh is not None:
+            return
+        ctx, mesh = self.ctx, self.mesh
+        floats, ints = vertex_data(mesh, outward_corners(mesh), self._tri_rooms, self._order)
         self._vbo_f, self._vbo_i = ctx.buffer(floats.tobytes()), ctx.buffer(ints.tobytes())
+        self._ibo = ctx.buffer(np.arange(len(self._index), dtype=np.int32).tobytes())
+        self._culled = False  # whether the index buffer holds a culled list (else every triangle)
+        self._counts[:] = self._all_counts
         self._ubo = ctx.buffer(reserve=24 * 4)
         content = [(self._vbo_f, "3f 3f 3f", "pos", "normal", "albedo"), (self._vbo_i, "3i", "tex_inst")]
         self._vao_geo = [ctx.vertex_array(p, content, index_buffer=self._ibo, index_element_size=4, skip_errors=True)
@@ -153,12 +165,19 @@ class GLRenderer(Renderer):
         grid = np.ascontiguousarray(self.room_grid.astype(np.int32))
         self._rooms = ctx.texture((grid.shape[1], grid.shape[0]), 1, grid.tobytes(), dtype="i4")
         self._rooms.filter = (ctx.NEAREST, ctx.NEAREST)
-        self._size: tuple[int, int] | None = None
-        self._drawn = None  # (camera, pose bytes) of the geometry pass the depth buffer holds
+        self._gl_mesh = (*self._vao_geo, *self._vao_col, self._vbo_f, self._vbo_i, self._ibo, self._ubo, self._rooms)
 
     def release_buffers(self) -> None:
-        """Free the per-resolution framebuffers (about 4 MB at 640 x 480); the next render makes them again."""
+        """Free the per-resolution framebuffers (about 4 MB at 640 x 480) and the house's GL buffers; the next
+        render makes them again."""
         super().release_buffers()
+        self._release_targets()
+        if self._gl_mesh is not None:
+            for obj in self._gl_mesh:
+                obj.release()
+            self._gl_mesh = None
+
+    def _release_targets(self) -> None:
         if self._size is not None:
             for obj in (*self._fbos, *self._targets):
                 obj.release()
@@ -167,8 +186,9 @@ class GLRenderer(Renderer):
     def _framebuffers(self, camera: CameraIntrinsics) -> None:
         """Targets of this resolution: depth (f4), instance (i4), room + 1 (i2), colour (RGBA8) and a depth buffer."""
         size = (camera.width, camera.height)
+        self._mesh_buffers()
         if self._size != size:
-            self.release_buffers()
+            self._release_targets()
             ctx = self.ctx
             depth, inst, room, rgb, zbuf = (ctx.texture(size, 1, dtype="f4"), ctx.texture(size, 1, dtype="i4"),
                                              ctx.texture(size, 1, dtype="i2"), ctx.texture(size, 4), ctx.depth_texture(size))
