@@ -82,10 +82,10 @@ class ProceduralSettings(BaseModel):
         "(one world per worker process) and extra threads then only oversubscribe the cores"
     )
     renderer: Literal["raster", "raycast"] = Field(
-        "raster", description="'raster': OpenGL through EGL (Mesa's llvmpipe on a machine without a GPU), about 3x faster "
+        "raster", description="'raster': OpenGL through EGL (Mesa's llvmpipe on a machine without a GPU), about 2.5x less CPU a step "
         "at 640x480 on one core; 'raycast': open3d's Embree ray caster, the renderer before it (used, with a one-line notice, "
         "where OpenGL through EGL is unavailable). Both give planar depth, instance and room ids and the shaded colour; "
-        "their frames differ only at a few edge pixels and in the last bit of some shading (tests/sims/test_renderers_agree.py)"
+        "their frames differ only at a few edge pixels and by a few colour levels on a few more (tests/sims/test_renderers_agree.py)"
     )
     adaptive_rays: bool = Field(
         True, description="cast every other pixel and refine only where neighbours hit different triangles (about 3.5x fewer rays; "
