@@ -42,3 +42,33 @@ def test_the_world_runs_on_the_fallback(monkeypatch, capsys, small_settings):
     finally:
         world.close()
     assert "notice: sim.renderer 'raster'" in capsys.readouterr().err
+
+
+def test_a_frame_asked_for_from_another_thread_comes_from_the_ray_caster():
+    """A GL context is current in one thread; the Go2 emulator renders from its link's thread."""
+    import threading
+
+    from aecnav_cli.datasets.frames import level_camera_pose
+    from aecnav_cli.kinds import CameraIntrinsics
+    from aecnav_plugins.sims.procedural.scene import full_height_walls
+
+    if not glrender.gl_available()[0]:
+        pytest.skip("no OpenGL through EGL here")
+    from aecnav_plugins.sims.procedural.navgrid import NavGrid
+
+    house = generate_house(0, 0)
+    mesh, nav = build_mesh(house), NavGrid(house)
+    r = glrender.make_renderer("raster", mesh, house.grid, 1, True, full_height_walls(house), house.wall_height)
+    x, y = nav.to_xy(np.argwhere(nav.navigable)[0])  # a pose the agent can take (not inside a piece of furniture)
+    cam, T = CameraIntrinsics.from_hfov(64, 48, 79.0), level_camera_pose(x, y, 0.88, 0.3)
+    here = r.render(cam, T)
+    late = r.render_deferred(cam, T)  # drawn here, its colour read in the other thread
+    there = {}
+    t = threading.Thread(target=lambda: there.update(frame=r.render(cam, T), late=late["rgb"].array()))
+    t.start()
+    t.join(60)
+    want = Renderer(mesh, house.grid, 1, True).render(cam, T)
+    for ch in want:
+        assert np.array_equal(there["frame"][ch], want[ch]), ch
+    assert np.array_equal(there["late"], want["rgb"])
+    assert np.mean(here["instance_ids"] == want["instance_ids"]) > 0.99  # and this thread's frame is the rasteriser's

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 
 import numpy as np
 
@@ -39,6 +40,7 @@ NEAR_M, FAR_M = 0.02, 200.0
 ``depth_min`` reads 0 anyway), farther than any house."""
 
 _CTX: dict = {}  # pid -> moderngl.Context
+_CTX_THREAD: dict = {}  # pid -> the thread the context is current in
 _FAILED: list[str] = []  # why no context could be made (tried once per process)
 _NOTICED: list[bool] = []  # the fallback's notice is printed once per process
 
@@ -65,7 +67,15 @@ def gl_context(threads: int = 1):
         raise GLUnavailable(_FAILED[0]) from None
     _CTX.clear()  # a context inherited through fork is not usable here
     _CTX[pid] = ctx
+    _CTX_THREAD.clear()
+    _CTX_THREAD[pid] = threading.get_ident()
     return ctx
+
+
+def _gl_thread() -> bool:
+    """Whether the calling thread is the one this process's context is current in (a context is current in
+    one thread only: another thread's frames come from the ray caster)."""
+    return _CTX_THREAD.get(os.getpid()) == threading.get_ident()
 
 
 def gl_available() -> tuple[bool, str]:
@@ -139,7 +149,6 @@ class GLRenderer(Renderer):
             self._cull = (*wall_blocks(walls_xy, rows, cols), triangle_boxes(corners[order], rows, cols), float(wall_height_m))
             self._mark = np.zeros((rows, cols), np.uint8)
         self._index = np.arange(3 * len(mesh.triangles), dtype=np.int32)
-        self._geo, self._col = _programs(ctx)
         self._order, self._tri_rooms = order, rooms
         self._gl_mesh: tuple | None = None  # the house's GL buffers, made on the first render (`_mesh_buffers`)
         self._size: tuple[int, int] | None = None
@@ -151,6 +160,7 @@ class GLRenderer(Renderer):
         if self._gl_mesh is not None:
             return
         ctx, mesh = self.ctx, self.mesh
+        self._geo, self._col = _programs(ctx)
         floats, ints = vertex_data(mesh, outward_corners(mesh), self._tri_rooms, self._order)
         self._vbo_f, self._vbo_i = ctx.buffer(floats.tobytes()), ctx.buffer(ints.tobytes())
         self._ibo = ctx.buffer(np.arange(len(self._index), dtype=np.int32).tobytes())
@@ -171,6 +181,8 @@ class GLRenderer(Renderer):
         """Free the per-resolution framebuffers (about 4 MB at 640 x 480) and the house's GL buffers; the next
         render makes them again."""
         super().release_buffers()
+        if not _gl_thread():  # GL objects are let go only in the context's thread
+            return
         self._release_targets()
         if self._gl_mesh is not None:
             for obj in self._gl_mesh:
@@ -207,7 +219,12 @@ class GLRenderer(Renderer):
         self._ubo.write(block.astype(np.float32).tobytes())
 
     def render_deferred(self, camera: CameraIntrinsics, pose_house_from_cam: np.ndarray) -> dict:
-        """`render`'s frame with its colour not drawn yet: ``rgb`` is a `GLDeferredRgb` (``.array()`` draws it)."""
+        """`render`'s frame with its colour not drawn yet: ``rgb`` is a `GLDeferredRgb` (``.array()`` draws it).
+
+        Called from a thread other than the context's (the Go2 emulator renders from its link's thread), the
+        frame is the ray caster's (`Renderer.render_deferred`)."""
+        if not _gl_thread():
+            return super().render_deferred(camera, pose_house_from_cam)
         self._framebuffers(camera)
         R = np.array(pose_house_from_cam[:3, :3], np.float64)
         origin = np.array(pose_house_from_cam[:3, 3], np.float64)
@@ -258,7 +275,11 @@ class GLRenderer(Renderer):
 
     def colour(self, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> np.ndarray:
         """(H, W, 3) uint8 of the pose (R, origin): drawn over the geometry pass's depth when it holds this pose,
-        else with a depth pass of its own."""
+        else with a depth pass of its own; the ray caster's colour when called from another thread than the context's."""
+        if not _gl_thread():
+            pose = np.eye(4)
+            pose[:3, :3], pose[:3, 3] = R, origin
+            return super().render_deferred(camera, pose)["rgb"].array()
         self._framebuffers(camera)
         ctx, fbo = self.ctx, self._fbos[1]
         fbo.use()
