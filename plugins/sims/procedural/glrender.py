@@ -1,0 +1,335 @@
+"""The rasterising camera: OpenGL through EGL (Mesa's llvmpipe on a machine without a GPU) via moderngl.
+
+One draw writes planar depth, instance and room ids (the geometry pass); the colour is a second draw
+of the same triangles, run when the frame's RGB is first read (`GLDeferredRgb`), which tests against
+the geometry pass's depth buffer so each pixel is shaded once. Both shaders are in `glshaders.py`.
+
+The projection puts the centre of pixel column u at image x = u (``CameraIntrinsics``: cx = (W - 1) / 2),
+as the ray caster's rays do, and the depth written is the interpolated camera-frame z, so depth stays
+metric and planar (z-depth, as Habitat). Segment queries (`first_instance`, used for the goals' view
+points) stay with the ray caster, so the episodes do not depend on the renderer.
+
+The context is one per process (created on first use, again in a forked child); llvmpipe reads its
+thread count (``LP_NUM_THREADS``) when the context is made, so `gl_context` sets it from
+``render_threads`` unless the environment already does: 1 thread is ``LP_NUM_THREADS=0``, llvmpipe
+rasterising in the calling thread (with 1 it hands each frame to a thread of its own and waits).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import threading
+
+import numpy as np
+
+from aecnav_cli.kinds import CameraIntrinsics
+from aecnav_plugins.sims.procedural.glcull import select_triangles, triangle_boxes, visible_cells, wall_blocks
+from aecnav_plugins.sims.procedural.glmesh import LOOKUP_ROOM, outward_corners, triangle_rooms, vertex_data
+from aecnav_plugins.sims.procedural.glshaders import COLOUR, GEOMETRY, VERTEX
+from aecnav_plugins.sims.procedural.mesh import HouseMesh
+from aecnav_plugins.sims.procedural.render import Renderer
+
+N_TEXTURES = 9
+"""Texture ids 0 to 8 (``parts.TEX_*``)."""
+FRONT_FACE = "cw"
+"""The winding of a triangle facing the camera: counter-clockwise in the image, which the projection
+mirrors (camera y down onto NDC y up, so that the first framebuffer row is the image's top row)."""
+NEAR_M, FAR_M = 0.02, 200.0
+"""Clip planes of the projection: nearer than any surface the 0.18 m agent can face (everything under
+``depth_min`` reads 0 anyway), farther than any house."""
+
+_CTX: dict = {}  # pid -> moderngl.Context
+_CTX_THREAD: dict = {}  # pid -> the thread the context is current in
+_FAILED: list[str] = []  # why no context could be made (tried once per process)
+_NOTICED: list[bool] = []  # the fallback's notice is printed once per process
+
+
+class GLUnavailable(RuntimeError):
+    """No OpenGL 3.3 context through EGL here (no moderngl, no libEGL, no driver)."""
+
+
+def gl_context(threads: int = 1):
+    """This process's moderngl context (EGL, standalone); raises `GLUnavailable` with the reason."""
+    pid = os.getpid()
+    if pid in _CTX:
+        return _CTX[pid]
+    if _FAILED:
+        raise GLUnavailable(_FAILED[0])
+    if threads > 0:  # one thread: llvmpipe rasterises in the calling thread (0 extra threads), no hand-off to wait for
+        os.environ.setdefault("LP_NUM_THREADS", str(int(threads) if threads > 1 else 0))
+    try:
+        import moderngl
+
+        ctx = moderngl.create_standalone_context(require=330, backend="egl")
+    except Exception as exc:  # ImportError, no libEGL, no display device: all mean "use the ray caster"
+        _FAILED.append(f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else 'no context'}")
+        raise GLUnavailable(_FAILED[0]) from None
+    _CTX.clear()  # a context inherited through fork is not usable here
+    _CTX[pid] = ctx
+    _CTX_THREAD.clear()
+    _CTX_THREAD[pid] = threading.get_ident()
+    return ctx
+
+
+def _gl_thread() -> bool:
+    """Whether the calling thread is the one this process's context is current in (a context is current in
+    one thread only: another thread's frames come from the ray caster)."""
+    return _CTX_THREAD.get(os.getpid()) == threading.get_ident()
+
+
+def gl_available() -> tuple[bool, str]:
+    """(whether the rasteriser can run here, why not)."""
+    try:
+        gl_context()
+        return True, ""
+    except GLUnavailable as exc:
+        return False, str(exc)
+
+
+def make_renderer(kind: str, mesh: HouseMesh, room_grid: np.ndarray, nthreads: int = 1, adaptive: bool = True,
+                  walls_xy: np.ndarray | None = None, wall_height_m: float | None = None) -> Renderer:
+    """The renderer of ``sim.renderer`` (``raster`` or ``raycast``); ``raster`` falls back to the ray caster,
+    with a one-line notice, where OpenGL through EGL is unavailable. walls_xy and wall_height_m: see `GLRenderer`."""
+    if kind == "raster":
+        try:
+            gl_context(nthreads)
+            return GLRenderer(mesh, room_grid, nthreads, adaptive, walls_xy, wall_height_m)
+        except GLUnavailable as exc:
+            if not _NOTICED:
+                _NOTICED.append(True)
+                print(f"notice: sim.renderer 'raster' needs OpenGL 3.3 through EGL ({exc}); using the ray caster "
+                      "(sim.renderer: raycast)", file=sys.stderr)
+    elif kind != "raycast":
+        raise ValueError(f"unknown renderer '{kind}' (raster, raycast)")
+    return Renderer(mesh, room_grid, nthreads, adaptive)
+
+
+_PROGRAMS: dict = {}  # id(context) -> ([geometry program: room per triangle, room per pixel], [colour program of each texture])
+
+
+def _define(src: str, name: str, value: int) -> str:
+    return src.replace("#version 330\n", f"#version 330\n#define {name} {value}\n", 1)
+
+
+def _programs(ctx):
+    """The context's shader programs, compiled once: the geometry pass with the room per triangle and per pixel,
+    and the colour pass once per texture (llvmpipe runs both sides of a branch that differs across a SIMD group,
+    so a program of its own for each case does each pixel's work alone)."""
+    if id(ctx) not in _PROGRAMS:
+        geo = [ctx.program(vertex_shader=VERTEX, fragment_shader=_define(GEOMETRY, "LOOKUP", k)) for k in (0, 1)]
+        col = [ctx.program(vertex_shader=VERTEX, fragment_shader=_define(COLOUR, "TEX", k)) for k in range(N_TEXTURES)]
+        for prog in (*geo, *col):
+            prog["Camera"].binding = 0
+        geo[1]["room_grid"].value = 0  # texture unit 0
+        _PROGRAMS[id(ctx)] = (geo, col)
+    return _PROGRAMS[id(ctx)]
+
+
+class GLRenderer(Renderer):
+    """`Renderer`'s frames by rasterisation: the same channels and conventions, the ray caster kept for segment queries."""
+
+    def __init__(self, mesh: HouseMesh, room_grid: np.ndarray, nthreads: int = 1, adaptive: bool = False,
+                 walls_xy: np.ndarray | None = None, wall_height_m: float | None = None):
+        """walls_xy (N, 4) (x0, y0, x1, y1) and wall_height_m: the house's floor-to-ceiling wall slabs, for the
+        cull of what a level camera cannot see (`glcull`); without them every triangle is drawn."""
+        super().__init__(mesh, room_grid, nthreads, adaptive)
+        ctx = self.ctx = gl_context(nthreads)
+        rows, cols = self.room_grid.shape
+        corners = outward_corners(mesh)
+        rooms = triangle_rooms(corners, self.room_grid)
+        # triangles grouped by (room looked up per pixel, texture): one geometry draw per program, one colour draw per group
+        group = (rooms == LOOKUP_ROOM).astype(np.int32) * N_TEXTURES + mesh.tri_tex.astype(np.int32)
+        order = np.argsort(group, kind="stable")
+        self._group = np.ascontiguousarray(group[order], np.int32)
+        self._all_counts = 3 * np.bincount(self._group, minlength=2 * N_TEXTURES).astype(np.int64)
+        self._counts = self._all_counts.copy()
+        self._cull = None
+        if walls_xy is not None and wall_height_m is not None:
+            self._cull = (*wall_blocks(walls_xy, rows, cols), triangle_boxes(corners[order], rows, cols), float(wall_height_m))
+            self._mark = np.zeros((rows, cols), np.uint8)
+        self._index = np.arange(3 * len(mesh.triangles), dtype=np.int32)
+        self._order, self._tri_rooms = order, rooms
+        self._gl_mesh: tuple | None = None  # the house's GL buffers, made on the first render (`_mesh_buffers`)
+        self._size: tuple[int, int] | None = None
+        self._drawn = None  # (camera, pose bytes) of the geometry pass the depth buffer holds
+
+    def _mesh_buffers(self) -> None:
+        """Make the house's vertex, index, uniform buffers and room texture if they are not made (about 1.5 MB
+        for an HM3D-sized house: made when the house is first rendered, let go by `release_buffers`)."""
+        if self._gl_mesh is not None:
+            return
+        ctx, mesh = self.ctx, self.mesh
+        self._geo, self._col = _programs(ctx)
+        floats, ints = vertex_data(mesh, outward_corners(mesh), self._tri_rooms, self._order)
+        self._vbo_f, self._vbo_i = ctx.buffer(floats.tobytes()), ctx.buffer(ints.tobytes())
+        self._ibo = ctx.buffer(np.arange(len(self._index), dtype=np.int32).tobytes())
+        self._culled = False  # whether the index buffer holds a culled list (else every triangle)
+        self._counts[:] = self._all_counts
+        self._ubo = ctx.buffer(reserve=24 * 4)
+        content = [(self._vbo_f, "3f 3f 3f", "pos", "normal", "albedo"), (self._vbo_i, "3i", "tex_inst")]
+        self._vao_geo = [ctx.vertex_array(p, content, index_buffer=self._ibo, index_element_size=4, skip_errors=True)
+                         for p in self._geo]
+        self._vao_col = [ctx.vertex_array(p, content, index_buffer=self._ibo, index_element_size=4, skip_errors=True)
+                         for p in self._col]
+        grid = np.ascontiguousarray(self.room_grid.astype(np.int32))
+        self._rooms = ctx.texture((grid.shape[1], grid.shape[0]), 1, grid.tobytes(), dtype="i4")
+        self._rooms.filter = (ctx.NEAREST, ctx.NEAREST)
+        self._gl_mesh = (*self._vao_geo, *self._vao_col, self._vbo_f, self._vbo_i, self._ibo, self._ubo, self._rooms)
+
+    def release_buffers(self) -> None:
+        """Free the per-resolution framebuffers (about 4 MB at 640 x 480) and the house's GL buffers; the next
+        render makes them again."""
+        super().release_buffers()
+        if not _gl_thread():  # GL objects are let go only in the context's thread
+            return
+        self._release_targets()
+        if self._gl_mesh is not None:
+            for obj in self._gl_mesh:
+                obj.release()
+            self._gl_mesh = None
+
+    def _release_targets(self) -> None:
+        if self._size is not None:
+            for obj in (*self._fbos, *self._targets):
+                obj.release()
+        self._size, self._drawn = None, None
+
+    def _framebuffers(self, camera: CameraIntrinsics) -> None:
+        """Targets of this resolution: depth (f4), instance (i4), room + 1 (i2), colour (RGBA8) and a depth buffer."""
+        size = (camera.width, camera.height)
+        self._mesh_buffers()
+        if self._size != size:
+            self._release_targets()
+            ctx = self.ctx
+            depth, inst, room, rgb, zbuf = (ctx.texture(size, 1, dtype="f4"), ctx.texture(size, 1, dtype="i4"),
+                                             ctx.texture(size, 1, dtype="i2"), ctx.texture(size, 4), ctx.depth_texture(size))
+            self._targets = (depth, inst, room, rgb, zbuf)
+            # cleared to 0 (no hit: depth 0, instance 0, room 0 - 1 = -1); integer targets take a clear value's bits
+            self._fbos = (ctx.framebuffer([depth, inst, room], zbuf), ctx.framebuffer([rgb], zbuf))
+            self._size = size
+
+    def _uniforms(self, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> None:
+        """Write the frame's camera (pose, projection, depth range) to the uniform block every program reads."""
+        view = np.eye(4)
+        view[:3, :3], view[:3, 3] = R.T, -R.T @ origin
+        a, b = (FAR_M + NEAR_M) / (FAR_M - NEAR_M), -2 * FAR_M * NEAR_M / (FAR_M - NEAR_M)
+        block = np.concatenate([view.T.ravel(), [2 * camera.fx / camera.width, 2 * camera.fy / camera.height, a, b],
+                                [camera.depth_min_m, camera.depth_max_m, 0.0, 0.0]])  # std140: GLSL reads matrices by column
+        self._ubo.write(block.astype(np.float32).tobytes())
+
+    def render_deferred(self, camera: CameraIntrinsics, pose_house_from_cam: np.ndarray) -> dict:
+        """`render`'s frame with its colour not drawn yet: ``rgb`` is a `GLDeferredRgb` (``.array()`` draws it).
+
+        Called from a thread other than the context's (the Go2 emulator renders from its link's thread), the
+        frame is the ray caster's (`Renderer.render_deferred`)."""
+        if not _gl_thread():
+            return super().render_deferred(camera, pose_house_from_cam)
+        self._framebuffers(camera)
+        R = np.array(pose_house_from_cam[:3, :3], np.float64)
+        origin = np.array(pose_house_from_cam[:3, 3], np.float64)
+        ctx, fbo = self.ctx, self._fbos[0]
+        fbo.use()
+        fbo.clear(0.0, depth=1.0)
+        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
+        ctx.front_face = FRONT_FACE
+        ctx.depth_func = "<"
+        self._rooms.use(0)
+        self._ubo.bind_to_uniform_block(0)
+        self._uniforms(camera, R, origin)
+        self._select(camera, R, origin)
+        first = 0
+        for lookup, (prog, vao) in enumerate(zip(self._geo, self._vao_geo)):
+            count = int(self._counts[lookup * N_TEXTURES:(lookup + 1) * N_TEXTURES].sum())
+            if count:
+                vao.render(vertices=count, first=first)
+            first += count
+        self._drawn = (camera, R.tobytes(), origin.tobytes())
+        h, w = camera.height, camera.width
+        depth, inst, room = np.empty((h, w), np.float32), np.empty((h, w), np.int32), np.empty((h, w), np.int16)
+        self._targets[0].read_into(depth)
+        self._targets[1].read_into(inst)
+        self._targets[2].read_into(room)
+        np.subtract(room, 1, out=room)
+        self.last_ray_share = 0.0
+        return {"rgb": GLDeferredRgb(self, camera, R, origin), "depth_m": depth, "instance_ids": inst, "room_ids": room}
+
+    def _select(self, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> None:
+        """Fill the index buffer with the triangles the camera may see (all of them unless the camera is level,
+        under the ceiling and over the plan); both passes of a frame draw this list."""
+        level = self._cull is not None and abs(R[2, 1] + 1.0) < 1e-6 and 0.0 < origin[2] < self._cull[3]
+        if level:
+            vert, horiz, boxes, _ = self._cull
+            xu = (np.arange(camera.width) - camera.cx) / camera.fx
+            dirs = np.ascontiguousarray(np.outer(xu, R[:2, 0]) + R[:2, 2])
+            visible_cells(float(origin[0]), float(origin[1]), dirs, vert, horiz, self._mark)
+            level = bool(self._mark.any())
+        if level:
+            n = select_triangles(boxes, self._group, self._mark, self._index, self._counts)
+            self._ibo.write(self._index[:n].tobytes())
+            self._culled = True
+        elif self._culled:
+            self._ibo.write(np.arange(len(self._index), dtype=np.int32).tobytes())
+            self._counts[:] = self._all_counts
+            self._culled = False
+
+    def colour(self, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> np.ndarray:
+        """(H, W, 3) uint8 of the pose (R, origin): drawn over the geometry pass's depth when it holds this pose,
+        else with a depth pass of its own; the ray caster's colour when called from another thread than the context's."""
+        if not _gl_thread():
+            pose = np.eye(4)
+            pose[:3, :3], pose[:3, 3] = R, origin
+            return super().render_deferred(camera, pose)["rgb"].array()
+        self._framebuffers(camera)
+        ctx, fbo = self.ctx, self._fbos[1]
+        fbo.use()
+        reuse = self._drawn == (camera, R.tobytes(), origin.tobytes())
+        if not reuse:
+            fbo.clear(0.0, depth=1.0)
+        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
+        ctx.front_face = FRONT_FACE
+        ctx.depth_func = "<=" if reuse else "<"
+        self._ubo.bind_to_uniform_block(0)
+        self._uniforms(camera, R, origin)
+        if not reuse:
+            self._select(camera, R, origin)
+        first = 0
+        for g, count in enumerate(self._counts):
+            prog, vao = self._col[g % N_TEXTURES], self._vao_col[g % N_TEXTURES]
+            if count:
+                vao.render(vertices=int(count), first=first)
+            first += int(count)
+        out = np.empty((camera.height, camera.width, 3), np.uint8)
+        fbo.read_into(out, components=3, alignment=1)
+        return out
+
+
+class GLDeferredRgb:
+    """The colour of one rasterised frame, drawn on its first read (`array`) from the frame's pose.
+
+    ``nbytes``, ``copy`` and ``shape`` are what `FrameCache` and the world ask of a frame's colour, as of
+    `render.DeferredRgb`; a copy shares the pose and copies an image already drawn.
+    """
+
+    __slots__ = ("_renderer", "_pose", "_rgb", "shape")
+
+    def __init__(self, renderer: GLRenderer, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray):
+        self._renderer, self._pose, self._rgb = renderer, (camera, R, origin), None
+        self.shape = (camera.height, camera.width, 3)
+
+    def array(self) -> np.ndarray:
+        """(H, W, 3) uint8, drawn now if it was not yet."""
+        if self._rgb is None:
+            self._rgb = self._renderer.colour(*self._pose)
+        return self._rgb
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held: the image once drawn, else the pose's."""
+        return self._rgb.nbytes if self._rgb is not None else 96
+
+    def copy(self) -> "GLDeferredRgb":
+        out = GLDeferredRgb.__new__(GLDeferredRgb)
+        out._renderer, out._pose, out.shape = self._renderer, self._pose, self.shape
+        out._rgb = None if self._rgb is None else self._rgb.copy()
+        return out
