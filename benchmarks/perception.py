@@ -84,12 +84,14 @@ class RadioCostProxy(nn.Module):
                                  patch_size=16, image_size=image_size, vision_use_head=False)
         self.vit = SiglipVisionModel(cfg)  # (transformers 5 flattened the vision_model wrapper)
         self.adaptors = nn.ModuleDict({"siglip2-g": _Adaptor(1152, 1536, 0, vocab=1000), "sam3": _Adaptor(1152, 1024, 1)})
+        self.feature_normalizer = nn.Identity()  # RADIO's PHI-S normaliser; the encoder hooks its input
 
     def forward(self, x):
         from collections import namedtuple
 
         tokens = self.vit(pixel_values=x * 2 - 1).last_hidden_state
         all_summary = tokens.mean(1, keepdim=True).expand(-1, 2, -1)
+        tokens = self.feature_normalizer(tokens)
         out = {"backbone": _Out((all_summary.flatten(1), tokens)).to(torch.float32)}
         inp_t = namedtuple("AdaptorInput", "images summary features")
         for name, a in self.adaptors.items():

@@ -3,10 +3,16 @@
 The RADIO code is not on PyPI and its weights cannot be downloaded here, so the encoder is tested
 against this module, which reproduces what ``radio/radio_model.py`` and the adaptors do:
 
-- input in [0, 1], normalised inside by an input conditioner (OpenAI-CLIP mean/std);
+- input in [0, 1], normalised inside by an input conditioner (OpenAI-CLIP mean/std) that casts the
+  image to the checkpoint's ``dtype`` (``radio/input_conditioner.py``);
+- the patch tokens pass through ``feature_normalizer`` (PHI-S: ``(x - mean) @ tx.T``,
+  ``radio/feature_normalizer.py``); the summary tokens do not;
 - ``forward(x)`` -> ``RadioOutput(summary, features)`` (features NLC) or, with adaptors,
   ``{"backbone": RadioOutput, name: adaptor(AdaptorInput(images, summary=all_summary[:, head_idx],
-  features=all_feat))}``; adaptor outputs are cast with ``.to(torch.float32)``;
+  features=normalised all_feat))}``; adaptor outputs are cast with ``.to(torch.float32)``;
+- ``hub_dtype``: what ``hubconf.py`` does with the checkpoint's ``args.dtype``: the backbone, the
+  conditioner and the normaliser in that dtype, the adaptors left in float32; the adaptors cast
+  their inputs to their own dtype, as ``GenericAdaptor.forward`` does;
 - attributes ``patch_size``, ``min_resolution_step``, ``adaptors`` (an ``nn.ModuleDict``);
 - the siglip2-g adaptor has ``head_mlp``, ``feat_mlp``, ``tokenizer(list[str]) -> BatchEncoding``
   and ``encode_text(tokens, normalize=False)``.
@@ -65,7 +71,8 @@ class SiglipAdaptorStandIn(nn.Module):
         return nn.functional.normalize(emb, dim=-1) if normalize else emb
 
     def forward(self, inp: AdaptorInput) -> RadioOutput:
-        return RadioOutput(self.head_mlp(inp.summary), self.feat_mlp(inp.features))
+        dt = self.head_mlp[0].weight.dtype
+        return RadioOutput(self.head_mlp(inp.summary.to(dt)), self.feat_mlp(inp.features.to(dt)))
 
 
 class Sam3AdaptorStandIn(nn.Module):
@@ -80,7 +87,34 @@ class Sam3AdaptorStandIn(nn.Module):
 
     def forward(self, inp: AdaptorInput) -> RadioOutput:
         self.calls += 1
-        return RadioOutput(self.head_mlp(inp.summary), self.feat_mlp(inp.features))
+        dt = self.head_mlp[0].weight.dtype
+        return RadioOutput(self.head_mlp(inp.summary.to(dt)), self.feat_mlp(inp.features.to(dt)))
+
+
+class FeatureNormalizerStandIn(nn.Module):
+    """RADIO's ``FeatureNormalizer``: ``(x - mean) @ tx.T`` with buffers ``mean`` (C,), ``tx`` (C, C)."""
+
+    def __init__(self, embed_dim: int):
+        super().__init__()
+        self.register_buffer("mean", torch.randn(embed_dim) * 0.5)
+        self.register_buffer("tx", torch.eye(embed_dim) * 2.0 + torch.randn(embed_dim, embed_dim) * 0.3)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.mean) @ self.tx.T
+
+
+class InputConditionerStandIn(nn.Module):
+    """RADIO's ``InputConditioner``: ``(x - mean) / std``, then cast to ``dtype`` when set."""
+
+    def __init__(self, dtype: torch.dtype | None = None):
+        super().__init__()
+        self.dtype = dtype
+        self.register_buffer("norm_mean", torch.tensor([0.48145466, 0.4578275, 0.40821073]).view(1, 3, 1, 1))
+        self.register_buffer("norm_std", torch.tensor([0.26862954, 0.26130258, 0.27577711]).view(1, 3, 1, 1))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        y = (x - self.norm_mean) / self.norm_std
+        return y.to(self.dtype) if self.dtype is not None else y
 
 
 class RadioStandIn(nn.Module):
@@ -89,23 +123,34 @@ class RadioStandIn(nn.Module):
     patch_size = 16
     min_resolution_step = 16
 
-    def __init__(self, embed_dim: int = 24, text_dim: int = 16, sam3_dim: int = 32, seed: int = 0):
+    def __init__(self, embed_dim: int = 24, text_dim: int = 16, sam3_dim: int = 32, seed: int = 0,
+                 hub_dtype: torch.dtype | None = None):
         super().__init__()
         torch.manual_seed(seed)
         self.embed_dim = embed_dim
-        self.register_buffer("mean", torch.tensor([0.48145466, 0.4578275, 0.40821073]).view(1, 3, 1, 1))
-        self.register_buffer("std", torch.tensor([0.26862954, 0.26130258, 0.27577711]).view(1, 3, 1, 1))
+        self.input_conditioner = InputConditionerStandIn()
         self.patchify = nn.Conv2d(3, embed_dim, self.patch_size, stride=self.patch_size)
         self.cls = nn.Linear(embed_dim, 2 * embed_dim)
+        self.feature_normalizer = FeatureNormalizerStandIn(embed_dim)
+        if hub_dtype is not None:  # hubconf.py: mod.to(dtype=dtype); conditioner.dtype = dtype; FeatureNormalizer(dtype=dtype)
+            for m in (self.patchify, self.cls, self.feature_normalizer):
+                m.to(hub_dtype)
+            self.input_conditioner.dtype = hub_dtype
         self.adaptors = nn.ModuleDict(
             {"siglip2-g": SiglipAdaptorStandIn(embed_dim, text_dim, 0), "sam3": Sam3AdaptorStandIn(embed_dim, sam3_dim, 1)}
         )
 
-    def forward(self, x: torch.Tensor):
-        x = (x - self.mean) / self.std  # the input conditioner
+    def tokens(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(all_summary (B, 2, C), raw patch tokens (B, N, C)): what the backbone emits, before the normaliser."""
+        x = self.input_conditioner(x)
         feat = self.patchify(x).flatten(2).transpose(1, 2)  # (B, N, C) NLC
         all_summary = self.cls(feat.mean(1)).view(-1, 2, self.embed_dim)  # (B, 2 teachers, C)
-        ret = RadioOutput(all_summary.flatten(1), feat).to(torch.float32)
+        return all_summary, feat
+
+    def forward(self, x: torch.Tensor):
+        all_summary, raw = self.tokens(x)
+        feat = self.feature_normalizer(raw)
+        ret = RadioOutput(all_summary.flatten(1), feat)
         if not self.adaptors:
             return ret
         out = {"backbone": ret}

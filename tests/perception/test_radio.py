@@ -41,9 +41,48 @@ def test_scene_and_patch_scores_are_cosines_with_the_goal_in_the_adaptor_space()
         out = enc.model(x)
         e_g = torch.nn.functional.normalize(lang.encode_text(lang.tokenizer(["this is a photo of chair"])), dim=-1)
         scene = torch.nn.functional.cosine_similarity(out["siglip2-g"].summary, e_g)[0]
-        per_patch = torch.nn.functional.cosine_similarity(lang.head_mlp(out["backbone"].features[0]), e_g)
+        _, raw = enc.model.tokens(x)  # the patch tokens before RADIO's feature_normalizer
+        per_patch = torch.nn.functional.cosine_similarity(lang.head_mlp(raw[0]), e_g)
     assert f.scene_score == pytest.approx(float(scene), abs=1e-5)
     np.testing.assert_allclose(f.patch_scores.ravel(), per_patch.numpy(), atol=1e-5)
+
+
+def test_patch_scores_read_the_tokens_the_summary_head_was_trained_on_not_the_normalised_features():
+    """RADIO feeds head_mlp the raw summary token and only the patch features pass feature_normalizer
+    (PHI-S); so the summary head applied per patch must read the raw patch tokens, and the adaptors'
+    feature heads (the sam3 adaptor) the normalised ones, exactly as RADIO's forward hands them."""
+    enc = make_encoder()
+    enc.reset("chair", [], seed=0)
+    obs = observation(seed=4)
+    f = enc.encode(obs)
+    lang, sam3 = enc.model.adaptors["siglip2-g"], enc.sam3.inner
+    with torch.inference_mode():
+        x = image_tensor(obs.rgb, (RES, RES), torch.device("cpu"))
+        _, raw = enc.model.tokens(x)
+        normalised = enc.model.feature_normalizer(raw)
+        e_g = enc.goal_embedding
+        on_raw = torch.nn.functional.cosine_similarity(lang.head_mlp(raw[0]), e_g)
+        on_normalised = torch.nn.functional.cosine_similarity(lang.head_mlp(normalised[0]), e_g)
+        sam3_expected = sam3.feat_mlp(normalised)[0].T.reshape(1, -1, 4, 4)
+    np.testing.assert_allclose(f.patch_scores.ravel(), on_raw.numpy(), atol=1e-5)
+    assert np.abs(f.patch_scores.ravel() - on_normalised.numpy()).max() > 1e-2  # the old path differs
+    torch.testing.assert_close(f.shared["sam3_vision"](), sam3_expected)
+
+
+def test_a_hub_build_with_a_half_precision_backbone_runs_on_the_cpu_in_float32():
+    """hubconf.py casts the backbone to the checkpoint's dtype and leaves the adaptors in float32;
+    on the CPU the encoder makes the whole model (and the conditioner's cast) float32."""
+    from aecnav_plugins.encoders.radio.encoder import RadioEncoder
+
+    model = RadioStandIn(hub_dtype=torch.bfloat16)
+    assert {p.dtype for p in model.parameters()} == {torch.bfloat16, torch.float32}  # the mixed build
+    enc = RadioEncoder(RadioSettings(device="cpu", resolution=RES), model=model)
+    assert {p.dtype for p in enc.model.parameters()} | {b.dtype for b in enc.model.buffers()} == {torch.float32}
+    assert enc.model.input_conditioner.dtype == torch.float32
+    enc.reset("chair", [], seed=0)
+    f = enc.encode(observation())
+    assert f.patch_scores.dtype == np.float32 and np.isfinite(f.patch_scores).all()
+    assert f.shared["sam3_vision"]().dtype == torch.float32
 
 
 def test_feature_head_projection_uses_the_adaptors_patch_features():

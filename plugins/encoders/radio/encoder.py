@@ -5,9 +5,15 @@ Per frame (paper Eq. 1-3), with the image resized to ``resolution`` x ``resoluti
 
 - ``out = radio(x)`` -> ``{"backbone": (summary, features), "siglip2-g": (summary, features)}``;
 - scene score = cos(``out["siglip2-g"].summary``, e_g);
-- patch scores = cos(``head_mlp(out["backbone"].features)``, e_g) on the (h, w) = (res/16, res/16)
-  grid: the language adaptor's *summary* MLP applied to every patch ("the same adaptor f", Eq. 3;
-  the RADSeg recipe). ``patch_projection="feature_head"`` uses the adaptor's patch features instead;
+- patch scores = cos(``head_mlp(t_i)``, e_g) on the (h, w) = (res/16, res/16) grid: the language
+  adaptor's *summary* MLP applied to every patch token t_i ("the same adaptor f", Eq. 3; the RADSeg
+  recipe). t_i is the patch token as the backbone emits it, *before* RADIO's ``feature_normalizer``
+  (PHI-S): RADIO feeds that MLP the raw summary token (``radio_model.py`` ``_extract_final``: only
+  ``all_feat`` passes the normaliser), so the raw patch token is the input it was trained on; the
+  normalised ``out["backbone"].features`` are what the adaptors' *feature* MLPs read, and RADIO's
+  forward hands them those. The raw tokens are taken with a forward hook on ``feature_normalizer``
+  (an ``nn.Identity`` in checkpoints without one, where the two are the same tensor).
+  ``patch_projection="feature_head"`` uses the adaptor's patch features instead;
 - ``shared["sam3_vision"]``: a :class:`~aecnav_plugins._perception_common.LazyFeatures`. Its value
   is the ``sam3`` adaptor's output, a (1, C, h', w') float32 tensor on the encoder's device
   (C = 1024, SAM3's ViT width; h', w' = the patch grid times the adaptor's upsample factor, 42 x 42
@@ -85,6 +91,21 @@ def _to_nchw(feats: torch.Tensor, grid_hw: tuple[int, int]) -> torch.Tensor:
     return feats.float().transpose(1, 2).reshape(b, c, h, w).contiguous()
 
 
+def _param_dtype(module: nn.Module) -> torch.dtype:
+    """The dtype of a module's first parameter (RADIO's GenericAdaptor casts its inputs to it too)."""
+    return next(module.parameters()).dtype
+
+
+class _NormalizerInput:
+    """Forward hook on RADIO's ``feature_normalizer``: keeps the patch tokens it was given (raw, pre PHI-S)."""
+
+    def __init__(self) -> None:
+        self.tokens: torch.Tensor | None = None
+
+    def __call__(self, module: nn.Module, args: tuple, output: Any) -> None:
+        self.tokens = args[0]
+
+
 class RadioEncoder(Encoder):
     """C-RADIOv4 + SigLIP2-g + SAM3 adaptors; see the module docstring.
 
@@ -115,12 +136,26 @@ class RadioEncoder(Encoder):
             self.sam3 = DeferredAdaptor(adaptor, self._autocast)
             inner.adaptors[s.sam3_adaptor] = self.sam3
         self.model = model.to(self.device).eval()
+        if not self._bf16():
+            # one dtype: the hub build casts the backbone (and its normaliser) to the checkpoint's
+            # dtype while the adaptors stay float32; without autocast the mixed model cannot run
+            self.model.float()
+            conditioner = getattr(inner, "input_conditioner", None)
+            if getattr(conditioner, "dtype", None) is not None:  # it casts the image to this dtype
+                conditioner.dtype = torch.float32
+        self._raw_tokens = _NormalizerInput()
+        normalizer = getattr(inner, "feature_normalizer", None)
+        if normalizer is None:
+            raise ValueError(f"{BACKEND}: the model has no feature_normalizer (not a RADIOModel: {type(inner).__name__})")
+        normalizer.register_forward_hook(self._raw_tokens)
         self.language = inner.adaptors[s.language_adaptor]
         if text_fn is None and hasattr(self.language, "encode_text"):
             self._embed = self._embed_with_adaptor
         else:
             if text_fn is None:
                 text_fn, tokenizer = load_text_tower(s, self.device)
+            if isinstance(text_fn, nn.Module) and not self._bf16():
+                text_fn.float()  # transformers 5 loads in the checkpoint's dtype
             self._siglip = SiglipTextEmbedder(text_fn, tokenizer, self.device, s.prompt_template)
             self._embed = self._siglip.embed
         self.text_calls = 0
@@ -128,9 +163,12 @@ class RadioEncoder(Encoder):
         self.goal_embedding: torch.Tensor | None = None
         """(1, D) unit goal embedding e_g in the language adaptor's space."""
 
-    def _autocast(self):
+    def _bf16(self) -> bool:
         s = self.settings
-        if s.precision == "bf16" or (s.precision == "auto" and self.device.type == "cuda"):
+        return s.precision == "bf16" or (s.precision == "auto" and self.device.type == "cuda")
+
+    def _autocast(self):
+        if self._bf16():
             return torch.autocast(self.device.type, dtype=torch.bfloat16)
         return contextlib.nullcontext()
 
@@ -158,7 +196,9 @@ class RadioEncoder(Encoder):
             lang = out[self.settings.language_adaptor]
             scene = cosine(lang.summary, self.goal_embedding)[0, 0]
             if self.settings.patch_projection == "summary_head":
-                patch_emb = self.language.head_mlp(out["backbone"].features)
+                raw = self._raw_tokens.tokens  # (1, N, C) patch tokens before feature_normalizer
+                self._raw_tokens.tokens = None
+                patch_emb = self.language.head_mlp(raw.to(_param_dtype(self.language.head_mlp)))
             else:
                 patch_emb = lang.features
             patches = cosine(patch_emb[0].reshape(-1, patch_emb.shape[-1]), self.goal_embedding)[:, 0]
