@@ -117,3 +117,81 @@ def test_missing_weights_fail_in_one_line_naming_them(monkeypatch, tmp_path):
     msg = str(err.value)
     assert "\n" not in msg
     assert "SAM3" in msg and "no-sam3-here" in msg and "hf auth login" in msg and "HF_HUB_OFFLINE" in msg
+
+
+def test_text_embeds_are_a_tensor_that_also_reads_as_an_output():
+    """transformers 5.0-5.5 take text_embeds as the pooled tensor, 5.12-5.27 read .pooler_output;
+    the detector's argument is both (the cross-version job runs this file on each end)."""
+    from transformers.modeling_outputs import BaseModelOutputWithPooling
+
+    from aecnav_plugins.detectors.sam3.detector import text_embeds_arg
+
+    pooled = torch.randn(2, 5, 8)
+    arg = text_embeds_arg(BaseModelOutputWithPooling(last_hidden_state=torch.zeros(2, 5, 8), pooler_output=pooled))
+    assert isinstance(arg, torch.Tensor) and arg is pooled
+    torch.testing.assert_close(arg.pooler_output, pooled)
+    assert arg.pooler_output is not arg  # a detached alias: no reference cycle
+
+
+def test_the_text_path_matches_the_model_embedding_the_prompts_itself(detector):
+    """Cached text embeddings (reset) give the same outputs as Sam3Model encoding input_ids itself."""
+    detector.reset("chair", ["sofa"], seed=0)
+    model = detector.model
+    obs = observation(40, 40, seed=5)
+    with torch.inference_mode():
+        pixels = image_tensor(obs.rgb, (SIDE, SIDE), detector.device, mean=(0.5,) * 3, std=(0.5,) * 3)
+        vision = model.get_vision_features(pixel_values=pixels.expand(2, -1, -1, -1))
+        tok = detector.tokenizer(detector.prompts, padding="max_length", max_length=detector.settings.max_text_tokens,
+                                 truncation=True, return_tensors="pt")
+        own = model(vision_embeds=vision, input_ids=tok["input_ids"], attention_mask=tok["attention_mask"])
+        cached = model(vision_embeds=vision, text_embeds=detector._text_embeds, attention_mask=detector._text_mask)
+    torch.testing.assert_close(cached.pred_logits, own.pred_logits)
+    torch.testing.assert_close(cached.pred_masks, own.pred_masks)
+
+
+def test_the_paper_config_feeds_sam3_the_grid_its_heads_were_trained_on(tmp_path):
+    """configs/paper/hm3d_v2.yaml: C-RADIOv4 at 672 px gives a 42 x 42 sam3-adaptor grid; the SAM3
+    neck receives SAM3's own trunk grid, image_size / patch_size = 1008 / 14 = 72 x 72."""
+    from pathlib import Path
+
+    from transformers import Sam3Config
+
+    from aecnav_cli.config import load_config
+    from aecnav_plugins.detectors.sam3.detector import Sam3Detector, trunk_grid
+    from aecnav_plugins.encoders.radio.encoder import RadioEncoder
+
+    from .radio_standin import RadioStandIn
+
+    assert trunk_grid(Sam3Config()) == (72, 72)  # the facebook/sam3 architecture
+    cfg = load_config(Path(__file__).resolve().parents[2] / "configs/paper/hm3d_v2.yaml")
+    enc_s = cfg.encoder.settings.model_copy(update={"device": "cpu"})
+    det_s = cfg.detector.settings.model_copy(update={"device": "cpu", "min_score": 0.0})
+    assert enc_s.resolution == 672 and det_s.shared_grid == "trunk"
+    enc = RadioEncoder(enc_s, model=RadioStandIn())
+    det = Sam3Detector(det_s, model=tiny_sam3(image_size=1008), tokenizer=word_tokenizer())
+    seen = []
+    det.model.vision_encoder.neck.register_forward_pre_hook(lambda m, args: seen.append(tuple(args[0].shape)))
+    enc.reset("chair", [], seed=0)
+    det.reset("chair", [], seed=0)
+    obs = observation(48, 64)
+    feats = enc.encode(obs)
+    assert feats.patch_scores.shape == (42, 42)
+    dets = det.detect(obs, feats)
+    assert seen == [(1, 32, 72, 72)] and det.last_used_shared
+    assert all(d.mask.shape == (48, 64) for d in dets)
+    as_given = Sam3Detector(det_s.model_copy(update={"shared_grid": "as_given"}), model=det.model, tokenizer=word_tokenizer())
+    as_given.reset("chair", [], seed=0)
+    as_given.detect(obs, enc.encode(obs))
+    assert seen[-1] == (1, 32, 42, 42)
+
+
+def test_a_checkpoint_in_half_precision_runs_on_the_cpu_in_float32():
+    """transformers 5 loads a checkpoint in its own dtype; the CPU path makes the model float32."""
+    from aecnav_plugins.detectors.sam3.detector import Sam3Detector
+
+    det = Sam3Detector(Sam3Settings(device="cpu", resolution=SIDE, min_score=0.0), model=tiny_sam3().to(torch.bfloat16),
+                       tokenizer=word_tokenizer())
+    assert {p.dtype for p in det.model.parameters()} == {torch.float32}
+    det.reset("chair", ["sofa"], seed=0)
+    dets = det.detect(observation(), Features(scene_score=0.0))
+    assert dets and all(0.0 <= d.goal_score <= 1.0 for d in dets)

@@ -24,6 +24,8 @@ class Sam3Settings(BaseModel):
     precision: Literal["auto", "fp32", "bf16"] = Field("auto", description="auto: bf16 autocast on CUDA, fp32 on CPU")
     resolution: int = Field(1008, ge=16, le=4096, description="input side in pixels when SAM3 encodes the image itself (the checkpoint was trained at 1008)")
     use_shared_features: bool = Field(True, description="use the encoder's shared['sam3_vision'] features when present instead of re-encoding the image")
+    shared_grid: Literal["trunk", "as_given"] = Field("trunk", description="trunk: resample shared features (42 x 42 from C-RADIOv4 at 672 px) bilinearly to the grid SAM3's heads were trained on "
+                                                      "(its ViT's image_size / patch_size: 1008 / 14 = 72 x 72), as mranzinger/sam3-radio feeds them (RADIO at 1152 px); as_given: the encoder's grid unchanged")
     min_score: float = Field(0.3, ge=0.0, le=1.0, description="instances whose best prompt score (sigmoid(logit) * sigmoid(presence)) is below this are dropped")
     iou_match: float = Field(0.5, gt=0.0, le=1.0, description="mask IoU at which instances found by different prompts are the same object")
     mask_threshold: float = Field(0.0, ge=-100.0, le=100.0, description="mask logit threshold (0 = probability 0.5)")

@@ -5,7 +5,10 @@ Two ways in, same decoder:
   :class:`~aecnav_plugins._perception_common.LazyFeatures` whose value is a (1, C, h, w) float32
   tensor, C = SAM3's ViT width (1024), that stands in for SAM3's ViT trunk output. It goes through
   ``model.vision_encoder.neck`` (the FPN) and on into the DETR encoder/decoder and mask decoder;
-  SAM3's ViT never runs.
+  SAM3's ViT never runs. With ``shared_grid="trunk"`` the features are first resampled (bilinear)
+  to the grid of SAM3's own trunk, ``image_size / patch_size`` (72 x 72 for ``facebook/sam3``): the
+  neck, the DETR stages and the mask decoder were trained on that grid, and NVIDIA's RADIO + SAM3
+  demo (mranzinger/sam3-radio) feeds RADIO 1152 px to produce exactly it (docs/perception.md).
 - otherwise SAM3 encodes ``obs.rgb`` itself at ``resolution`` x ``resolution``.
 
 All prompts (goal first, then up to three confusers) run as one batch over the same vision
@@ -40,6 +43,35 @@ from aecnav_plugins._perception_common.torch_ops import (  # noqa: E402
     merge_prompt_instances,
     resolve_device,
 )
+
+
+def trunk_grid(config: Any) -> tuple[int, int]:
+    """(h, w) tokens of SAM3's ViT trunk for a ``Sam3Config``: its image_size / patch_size (72 x 72)."""
+    vit = config.vision_config.backbone_config
+    side = int(vit.image_size) // int(vit.patch_size)
+    return side, side
+
+
+def resample_grid(trunk: torch.Tensor, grid_hw: tuple[int, int]) -> torch.Tensor:
+    """(1, C, h, w) trunk features -> (1, C, *grid_hw), bilinear (antialiased when shrinking)."""
+    if tuple(trunk.shape[-2:]) == tuple(grid_hw):
+        return trunk
+    shrink = trunk.shape[-2] > grid_hw[0] or trunk.shape[-1] > grid_hw[1]
+    return F.interpolate(trunk, size=tuple(grid_hw), mode="bilinear", align_corners=False, antialias=shrink)
+
+
+def text_embeds_arg(text_output: Any) -> torch.Tensor:
+    """What ``Sam3Model.forward(text_embeds=...)`` takes, on every transformers release since 5.0.
+
+    ``get_text_features`` returns an output whose ``pooler_output`` (P, L, D) is the projected text.
+    transformers 5.0 to 5.5 use ``text_embeds`` as that tensor (and the docstring still says so);
+    5.12 to 5.27 read ``text_embeds.pooler_output``. The tensor is returned with a
+    ``pooler_output`` attribute naming itself (a detached alias, so no reference cycle), which both
+    readings accept, so no version has to be detected.
+    """
+    pooled = text_output if isinstance(text_output, torch.Tensor) else text_output.pooler_output
+    pooled.pooler_output = pooled.detach()
+    return pooled
 
 
 def _sam3_classes():
@@ -79,8 +111,14 @@ class Sam3Detector(Detector):
                 weights=f"SAM3 processor ({self.settings.model_id})", how=how, revision=self.settings.revision,
             ).tokenizer
         self.model = model.to(self.device).eval()
+        if not self._bf16():
+            self.model.float()  # one dtype on the CPU: transformers 5 loads the checkpoint's dtype
         self.tokenizer = tokenizer
         self.trunk_channels = int(self.model.config.vision_config.backbone_config.hidden_size)
+        self.trunk_grid = trunk_grid(self.model.config)
+        """(h, w) grid SAM3's heads were trained on; shared features are resampled to it (shared_grid="trunk")."""
+        self.last_shared_grid: tuple[int, int] | None = None
+        """The (h, w) grid the neck received from shared features at the last detect() (tests, benchmarks)."""
         self.prompts: list[str] = []
         self._text_embeds: Any = None
         self._text_mask: torch.Tensor | None = None
@@ -89,9 +127,11 @@ class Sam3Detector(Detector):
         self.last_used_shared = False
         """Whether the last detect() consumed shared features (for tests and benchmarks)."""
 
+    def _bf16(self) -> bool:
+        return self.settings.precision == "bf16" or (self.settings.precision == "auto" and self.device.type == "cuda")
+
     def _autocast(self):
-        bf16 = self.settings.precision == "bf16" or (self.settings.precision == "auto" and self.device.type == "cuda")
-        if bf16:
+        if self._bf16():
             return torch.autocast(self.device.type, dtype=torch.bfloat16)
         return contextlib.nullcontext()
 
@@ -106,7 +146,7 @@ class Sam3Detector(Detector):
         ids = tok["input_ids"].to(self.device)
         self._text_mask = tok["attention_mask"].to(self.device)
         with self._autocast():
-            self._text_embeds = self.model.get_text_features(input_ids=ids, attention_mask=self._text_mask, return_dict=True)
+            self._text_embeds = text_embeds_arg(self.model.get_text_features(input_ids=ids, attention_mask=self._text_mask, return_dict=True))
         self.text_encodings += 1
 
     def _vision_embeds(self, obs: Observation, features: Features | None):
@@ -118,7 +158,11 @@ class Sam3Detector(Detector):
                 raise ValueError(
                     f"shared['sam3_vision'] must be (1, {self.trunk_channels}, h, w) SAM3-trunk features, got {tuple(trunk.shape)}"
                 )
-            fpn, pos = self.model.vision_encoder.neck(trunk.to(self.device, torch.float32))
+            trunk = trunk.to(self.device, torch.float32)
+            if self.settings.shared_grid == "trunk":
+                trunk = resample_grid(trunk, self.trunk_grid)
+            self.last_shared_grid = tuple(trunk.shape[-2:])
+            fpn, pos = self.model.vision_encoder.neck(trunk)
             return self._VisionOutput(fpn_hidden_states=fpn, fpn_position_encoding=pos)
         side = self.settings.resolution
         pixels = image_tensor(obs.rgb, (side, side), self.device, mean=(0.5, 0.5, 0.5), std=(0.5, 0.5, 0.5))

@@ -103,6 +103,8 @@ class GroundingDinoBoxes:
             processor = load_pretrained(AutoProcessor.from_pretrained, model_id, backend=BACKEND,
                                         weights=f"GroundingDINO processor ({model_id})", how=how, revision=revision)
         self.model = model.to(device).eval()
+        if device.type == "cpu":
+            self.model.float()  # one dtype on the CPU: transformers 5 loads the checkpoint's dtype
         self.processor = processor
         self.device = device
         self.box_threshold, self.text_threshold = box_threshold, text_threshold

@@ -45,7 +45,7 @@ class MobileSamSegmenter:
                 "from https://github.com/ChaoningZhang/MobileSAM"
             )
         sam = registry["vit_t"](checkpoint=checkpoint)
-        self.predictor = predictor_cls(sam.to(device).eval())
+        self.predictor = predictor_cls(sam.to(device).float().eval())  # fp32 everywhere, as MobileSAM runs
         self.device = device
 
     def set_image(self, rgb: np.ndarray) -> None:

@@ -54,6 +54,8 @@ class Blip2Encoder(Encoder):
             tokenizer = load_pretrained(AutoProcessor.from_pretrained, s.model_id, backend=_BACKEND,
                                         weights=f"BLIP-2 processor ({s.model_id})", how=how, revision=s.revision).tokenizer
         self.model = model.to(self.device).eval()
+        if not self._bf16():
+            self.model.float()  # one dtype on the CPU: transformers 5 loads the checkpoint's dtype
         self.tokenizer = tokenizer
         self.image_size = int(self.model.config.vision_config.image_size)
         self.text_calls = 0
@@ -61,9 +63,12 @@ class Blip2Encoder(Encoder):
         self.text_embedding: torch.Tensor | None = None
         """(1, E) unit text [CLS] embedding of the goal prompt."""
 
-    def _autocast(self):
+    def _bf16(self) -> bool:
         s = self.settings
-        if s.precision == "bf16" or (s.precision == "auto" and self.device.type == "cuda"):
+        return s.precision == "bf16" or (s.precision == "auto" and self.device.type == "cuda")
+
+    def _autocast(self):
+        if self._bf16():
             return torch.autocast(self.device.type, dtype=torch.bfloat16)
         return contextlib.nullcontext()
 

@@ -75,6 +75,8 @@ class Siglip2Encoder(Encoder):
         if getattr(model.config, "model_type", "") == "siglip2":
             raise ValueError(f"{_BACKEND}: '{mid}' is a NaFlex checkpoint; set model_id to a FixRes one such as google/siglip2-base-patch16-224")
         self.model = model.to(self.device).eval()
+        if not self._bf16():
+            self.model.float()  # one dtype on the CPU: transformers 5 loads the checkpoint's dtype
         vcfg = self.model.config.vision_config
         self.image_size = int(vcfg.image_size)
         self.grid = self.image_size // int(vcfg.patch_size)
@@ -85,8 +87,12 @@ class Siglip2Encoder(Encoder):
         self.goal_embedding: torch.Tensor | None = None
         """(1, D) unit goal text embedding e_g, set by reset()."""
 
+    def _bf16(self) -> bool:
+        s = self.settings
+        return s.precision == "bf16" or (s.precision == "auto" and self.device.type == "cuda")
+
     def _autocast(self):
-        if self.settings.precision == "bf16" or (self.settings.precision == "auto" and self.device.type == "cuda"):
+        if self._bf16():
             return torch.autocast(self.device.type, dtype=torch.bfloat16)
         return contextlib.nullcontext()
 
