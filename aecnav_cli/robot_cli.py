@@ -74,6 +74,8 @@ def go2(
     overrides: Optional[List[str]] = typer.Option(None, "--set", help="override a config field: dotted.path=value; repeatable"),
     panel: bool = typer.Option(True, "--panel/--no-panel", help="the live panel (off: one line per decision)"),
     clear_estop: bool = typer.Option(False, "--clear-estop", help="clear a latched e-stop on the bridge, then exit"),
+    trust_remote_code: bool = typer.Option(False, "--trust-remote-code", help="allow backends to run code the config names "
+                                           "(C-RADIOv4's torch.hub code, Hugging Face remote code, ...); see docs/security.md"),
 ) -> None:
     """Find TARGET with the robot in real time; exit 0 only when it stopped at the target."""
     from aecnav_cli.bench.benchmark import default_out_dir
@@ -90,6 +92,12 @@ def go2(
     oracle = cfg.encoder.type == "oracle" or cfg.detector.type == "oracle"
     goal = resolve_robot_target(target, oracle) if target is not None else "unknown"
     cfg = _load(config, extra + [f"robot.target={goal}"])
+    from aecnav_cli.trust import grant, preflight
+
+    if trust_remote_code:
+        cfg = grant(cfg)  # recorded in the run's config.yaml, as `aecnav run` does
+    if not clear_estop:
+        preflight(cfg)  # refused here, before the link opens: not after the robot is up
     settings = cfg.robot.settings
     if token:  # the backend reads it from there; it is never written to config.yaml
         os.environ[getattr(settings, "token_env", "AECNAV_ROBOT_TOKEN")] = token

@@ -54,6 +54,23 @@ def require_trust(settings: Any, backend: str, what: str) -> None:
         )
 
 
+def remote_code(settings: Any) -> str | None:
+    """The code a backend's settings would run, as its ``remote_code()`` method describes it (None:
+    none, or the backend does not say before it loads; it then asks :func:`require_trust` itself)."""
+    describe = getattr(settings, "remote_code", None)
+    return describe() if callable(describe) else None
+
+
+def preflight(cfg: Any) -> None:
+    """Raise :class:`RemoteCodeRefused` now, before a link opens or a model loads, when a backend
+    section of the RunConfig ``cfg`` would run code that is not trusted (``aecnav robot go2``)."""
+    for section in (cfg.world_kind, "encoder", "detector"):
+        sec = getattr(cfg, section)
+        what = remote_code(sec.settings)
+        if what:
+            require_trust(sec.settings, f"{section} {sec.type}", what)
+
+
 def grant(cfg: Any = None, registry: Any = None) -> Any:
     """Apply ``--trust-remote-code``: set :data:`TRUST_ENV` here (and so in the workers) and return
     ``cfg`` with ``trust_remote_code: true`` in every backend section whose settings have the field

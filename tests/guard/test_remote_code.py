@@ -135,3 +135,20 @@ def test_config_validate_points_out_a_config_that_trusts_itself(tmp_path):
     assert "valid" in out and "encoder.trust_remote_code is true" in out
     path.write_text("sim: {type: procedural}\nencoder: {type: c-radio-v4}\ndetector: {type: oracle}\n")
     assert "trust_remote_code" not in CliRunner().invoke(app, ["config", "validate", str(path)]).stdout
+
+
+def test_preflight_refuses_exactly_the_sections_that_would_run_code(monkeypatch):
+    from aecnav_cli.trust import preflight, remote_code
+
+    radio = build_config({"sim": {"type": "procedural"}, "encoder": {"type": "c-radio-v4"}, "detector": {"type": "oracle"}})
+    assert "NVlabs/RADIO" in remote_code(radio.encoder.settings)
+    with pytest.raises(RemoteCodeRefused, match="encoder c-radio-v4: torch.hub runs hubconf.py"):
+        preflight(radio)
+    preflight(grant(radio))  # the flag
+    monkeypatch.delenv(TRUST_ENV)  # grant() set it for this process
+    yolo = build_config({"sim": {"type": "procedural"}, "encoder": {"type": "oracle"}, "detector": {"type": "yolo-mobilesam"}})
+    preflight(yolo)  # no yolov7_dir: GroundingDINO and MobileSAM only, nothing to trust
+    with pytest.raises(RemoteCodeRefused, match="detector yolo-mobilesam: yolov7_dir puts /x/yolov7 on sys.path"):
+        preflight(build_config({"sim": {"type": "procedural"}, "encoder": {"type": "oracle"},
+                                "detector": {"type": "yolo-mobilesam", "yolov7_dir": "/x/yolov7"}}))
+    preflight(build_config({"sim": {"type": "procedural"}, "encoder": {"type": "oracle"}, "detector": {"type": "oracle"}}))

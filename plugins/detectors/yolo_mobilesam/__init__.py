@@ -40,6 +40,13 @@ class YoloMobileSamSettings(BaseModel):
     revision: Optional[str] = Field(None, description="Hugging Face revision of gdino_model_id: a commit hash pins it (recorded with the results); null: the default branch, which can change under you")
 
 
+    def remote_code(self) -> str | None:
+        """The code this section runs that is not part of aecnav: the YOLOv7 checkout, when one is set."""
+        if not self.yolov7_dir:
+            return None
+        return f"yolov7_dir puts {self.yolov7_dir} on sys.path and unpickles its checkpoint"
+
+
 @hookimpl
 def register_backends(register):
     register(

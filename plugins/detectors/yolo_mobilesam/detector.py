@@ -49,7 +49,7 @@ class YoloMobileSamDetector(Detector):
         self.settings = s = settings or YoloMobileSamSettings()
         if yolo is None and s.yolov7_dir:  # refused before anything is loaded
             # YOLOv7's modules go on sys.path and its checkpoint unpickles whole modules: both run its code
-            require_trust(s, "detector yolo-mobilesam", f"yolov7_dir puts {s.yolov7_dir} on sys.path and unpickles its checkpoint")
+            require_trust(s, "detector yolo-mobilesam", s.remote_code())
         self.device = resolve_device(s.device)
         self.segmenter = segmenter or MobileSamSegmenter(s.mobile_sam_checkpoint or None, self.device, s.allow_random_weights)
         if yolo is None and s.yolov7_dir:

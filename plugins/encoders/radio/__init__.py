@@ -9,6 +9,7 @@ C-RADIO weights: NVIDIA Open Model License.
 
 from __future__ import annotations
 
+import os
 from typing import Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -36,6 +37,17 @@ class RadioSettings(BaseModel):
     trust_remote_code: bool = Field(False, description="allow running code that this section names (RADIO's hubconf.py or the Hugging Face repo's modelling code, always needed by this encoder); "
                                     "the --trust-remote-code flag sets it; see docs/security.md")
     revision: Optional[str] = Field(None, description="git ref of hub_repo for torch.hub (a tag, branch or commit), or the Hugging Face revision of hf_repo: a commit hash pins it (recorded with the results); null: the default branch, which can change under you")
+
+
+    def remote_code(self) -> str:
+        """The code this section runs that is not part of aecnav (always some: RADIO is not on PyPI);
+        the trust check shows it (aecnav_cli.trust)."""
+        if self.source == "huggingface":
+            return f"source=huggingface runs the modelling code of {self.hf_repo} (trust_remote_code)"
+        local = os.path.isdir(self.hub_repo)
+        repo = self.hub_repo if local or not self.revision or ":" in self.hub_repo else f"{self.hub_repo}:{self.revision}"
+        pinned = "" if local or ":" in repo else " (unpinned: its default branch; set encoder.revision to pin it)"
+        return f"torch.hub runs hubconf.py and the model code of {repo}{pinned}"
 
 
 @hookimpl

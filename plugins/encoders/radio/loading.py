@@ -40,7 +40,7 @@ def load_radio(s: RadioSettings) -> Any:
     adaptors = [s.language_adaptor] + ([s.sam3_adaptor] if s.sam3_adaptor else [])
     weights = f"C-RADIOv4 '{s.version}' (code {s.hub_repo})"
     if s.source == "huggingface":
-        require_trust(s, BACKEND, f"source=huggingface runs the modelling code of {s.hf_repo} (trust_remote_code)")
+        require_trust(s, BACKEND, s.remote_code())
         from transformers import AutoConfig, AutoModel
 
         pin = {"revision": s.revision} if s.revision else {}
@@ -58,8 +58,7 @@ def load_radio(s: RadioSettings) -> Any:
     if os.path.sep in s.version and not os.path.isfile(s.version):
         raise BackendUnavailable(f"{BACKEND}: checkpoint file {s.version} does not exist. To get it: {_how(s)}")
     repo = s.hub_repo if local or not s.revision or ":" in s.hub_repo else f"{s.hub_repo}:{s.revision}"
-    pinned = "" if local or ":" in repo else " (unpinned: its default branch; set encoder.revision to pin it)"
-    require_trust(s, BACKEND, f"torch.hub runs hubconf.py and the model code of {repo}{pinned}")
+    require_trust(s, BACKEND, s.remote_code())
     try:
         model = torch.hub.load(
             repo, "radio_model", source="local" if local else "github", version=s.version,
