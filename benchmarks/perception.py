@@ -3,6 +3,11 @@
     python benchmarks/perception.py                    # CPU: reduced random-weight architectures
     python benchmarks/perception.py --device cuda      # GPU: real weights when present, else full-size random
     python benchmarks/perception.py --pairs radio-sam3,siglip2-sam3 --frames 20     # pairs: radio-sam3, siglip2-sam3, blip2-yolo-mobilesam
+    python benchmarks/perception.py --device cuda --weights DIR --trust-remote-code  # real weights only, + Table VII split
+    python benchmarks/perception.py --device cuda --smoke      # the paper's config, tiny random weights: do the GPU paths run?
+
+``--device cuda`` where there is no GPU prints one line and exits 0; so does ``--weights DIR`` when
+nothing loads from DIR (layout in benchmarks/_perception_gpu.py and docs/perception.md).
 
 Each pair is built with real weights when they load (``BackendUnavailable`` otherwise); without
 them it uses the real architecture with random weights, at full size on CUDA and reduced on CPU
@@ -22,6 +27,7 @@ import json
 import statistics
 import sys
 import time
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -76,14 +82,15 @@ class RadioCostProxy(nn.Module):
     patch_size = 16
     min_resolution_step = 16
 
-    def __init__(self, layers: int, image_size: int):
+    def __init__(self, layers: int, image_size: int, width: int = 1152, heads: int = 16, mlp: int = 4304,
+                 text_dim: int = 1536, sam3_dim: int = 1024):
         super().__init__()
         from transformers import SiglipVisionConfig, SiglipVisionModel
 
-        cfg = SiglipVisionConfig(hidden_size=1152, intermediate_size=4304, num_hidden_layers=layers, num_attention_heads=16,
+        cfg = SiglipVisionConfig(hidden_size=width, intermediate_size=mlp, num_hidden_layers=layers, num_attention_heads=heads,
                                  patch_size=16, image_size=image_size, vision_use_head=False)
         self.vit = SiglipVisionModel(cfg)  # (transformers 5 flattened the vision_model wrapper)
-        self.adaptors = nn.ModuleDict({"siglip2-g": _Adaptor(1152, 1536, 0, vocab=1000), "sam3": _Adaptor(1152, 1024, 1)})
+        self.adaptors = nn.ModuleDict({"siglip2-g": _Adaptor(width, text_dim, 0, vocab=1000), "sam3": _Adaptor(width, sam3_dim, 1)})
         self.feature_normalizer = nn.Identity()  # RADIO's PHI-S normaliser; the encoder hooks its input
 
     def forward(self, x):
@@ -131,8 +138,11 @@ def _try_real(build: Callable[[], Any]) -> Any | None:
         return None
 
 
-def build_pair(name: str, device: str, full: bool) -> tuple[Any, Any, str]:
-    """(encoder, detector, model description) for one pair."""
+def build_pair(name: str, device: str, full: bool, real_only: bool = False) -> tuple[Any, Any, str]:
+    """(encoder, detector, model description) for one pair; ``real_only``: real weights or
+    BackendUnavailable (``--weights``), never random ones."""
+    if real_only:
+        return _real_pair(name, device)
     from aecnav_plugins.detectors.sam3 import Sam3Settings
     from aecnav_plugins.detectors.sam3.detector import Sam3Detector
 
@@ -226,6 +236,35 @@ def build_pair(name: str, device: str, full: bool) -> tuple[Any, Any, str]:
     raise ValueError(f"unknown pair {name!r}; choose from radio-sam3, siglip2-sam3, blip2-yolo-mobilesam")
 
 
+def _real_pair(name: str, device: str) -> tuple[Any, Any, str]:
+    from aecnav_cli.trust import RemoteCodeRefused
+
+    try:
+        if name == "radio-sam3":
+            from benchmarks._perception_gpu import real_paper_pair
+
+            enc, det = real_paper_pair(device)
+            return enc, det, "real C-RADIOv4 + SAM3 (configs/paper/hm3d_v2.yaml settings)"
+        if name == "siglip2-sam3":
+            from aecnav_plugins.detectors.sam3 import Sam3Settings
+            from aecnav_plugins.detectors.sam3.detector import Sam3Detector
+            from aecnav_plugins.encoders.siglip2 import Siglip2Settings
+            from aecnav_plugins.encoders.siglip2.encoder import Siglip2Encoder
+
+            return Siglip2Encoder(Siglip2Settings(device=device)), Sam3Detector(Sam3Settings(device=device)), "real SigLIP2-base + SAM3"
+        if name == "blip2-yolo-mobilesam":
+            from aecnav_plugins.detectors.yolo_mobilesam import YoloMobileSamSettings
+            from aecnav_plugins.detectors.yolo_mobilesam.detector import YoloMobileSamDetector
+            from aecnav_plugins.encoders.blip2 import Blip2Settings
+            from aecnav_plugins.encoders.blip2.encoder import Blip2Encoder
+
+            return (Blip2Encoder(Blip2Settings(device=device)), YoloMobileSamDetector(YoloMobileSamSettings(device=device)),
+                    "real BLIP-2 ITM + GroundingDINO-T + MobileSAM")
+    except RemoteCodeRefused as exc:
+        raise BackendUnavailable(str(exc)) from exc
+    raise ValueError(f"unknown pair {name!r}; choose from radio-sam3, siglip2-sam3, blip2-yolo-mobilesam")
+
+
 def frame(rng: np.random.Generator, h: int = 480, w: int = 640) -> Observation:
     """A 640 x 480 RGB-D frame (Habitat's rig)."""
     rgb = rng.integers(0, 255, size=(h, w, 3), dtype=np.uint8)
@@ -266,22 +305,64 @@ def time_pair(enc: Any, det: Any, frames: int, device: str) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--device", default="auto", help="auto, cpu or cuda")
+    ap.add_argument("--device", default="auto", help="auto, cpu or cuda (cuda on a machine without one: one line, exit 0)")
     ap.add_argument("--frames", type=int, default=0, help="timed frames per pair (default 20 on CUDA, 3 on CPU)")
     ap.add_argument("--pairs", default="radio-sam3,siglip2-sam3,blip2-yolo-mobilesam")
     ap.add_argument("--full", action="store_true", help="full-size random architectures on CPU too (slow)")
+    ap.add_argument("--weights", type=Path, default=None, metavar="DIR",
+                    help="real weights only, from DIR/hf (an HF_HOME) and DIR/torch (a TORCH_HOME), offline; "
+                         "adds the whole per-step split of Table VII (benchmarks/_perception_gpu.py)")
+    ap.add_argument("--trust-remote-code", action="store_true", help="allow C-RADIOv4's torch.hub code (docs/security.md)")
+    ap.add_argument("--smoke", action="store_true", help="the paper's config on tiny random weights for a few frames: "
+                                                         "do the device code paths run at all (exit 1 if a check fails)")
+    ap.add_argument("--table-vii-steps", type=int, default=30, help="with --weights: steps of the Table VII episode")
     args = ap.parse_args(argv)
+    if str(Path(__file__).resolve().parents[1]) not in sys.path:  # run as a script: `benchmarks.` must import
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    if args.device.startswith("cuda") and not torch.cuda.is_available():
+        print(f"perception benchmark: no CUDA GPU here (torch {torch.__version__}, cuda available: False); "
+              f"nothing measured (run it on a machine with an NVIDIA GPU, or pass --device cpu)")
+        return 0
+    if args.trust_remote_code:
+        from aecnav_cli.trust import grant
+
+        grant()
     cuda = torch.cuda.is_available() and args.device != "cpu"
     device = "cuda" if cuda else "cpu"
+    if args.smoke:
+        from benchmarks._perception_gpu import smoke
+
+        with torch.inference_mode():
+            result = smoke(device, frames=args.frames or 3)
+        failed = [k for k, ok in result["checks"].items() if not ok]
+        print(f"perception smoke on {device}: " + ("ok" if result["ok"] else "FAILED " + ", ".join(failed)) +
+              f" ({', '.join(result['checks'])}); Table VII split ms {result['table_vii_ms']}")
+        print(json.dumps({"benchmark": "perception-smoke", "device": device, **result}))
+        return 0 if result["ok"] else 1
+    if args.weights is not None:
+        from benchmarks._perception_gpu import use_weights_dir
+
+        why = use_weights_dir(args.weights)
+        if why:
+            print(f"perception benchmark: {why}")
+            return 0
     frames = args.frames or (20 if cuda else 3)
     full = cuda or args.full
     torch.manual_seed(0)
-    rows = []
+    rows, missing, splits = [], [], {}
     for name in args.pairs.split(","):
         print(f"building {name} ...", file=sys.stderr)
         with torch.inference_mode():
-            enc, det, what = build_pair(name, device, full)
+            try:
+                enc, det, what = build_pair(name, device, full, real_only=args.weights is not None)
+            except BackendUnavailable as exc:
+                missing.append(f"{name}: {' '.join(str(exc).split())[:200]}")
+                continue
             t = time_pair(enc, det, frames, device)
+            if args.weights is not None:
+                from benchmarks._perception_gpu import table_vii
+
+                splits[name] = table_vii(enc, det, steps=args.table_vii_steps)
         # the C-RADIO pair gives two Table III rows from one measurement: gated (the paper's skip rate) and no gate
         for row_name, skip in ([("radio-sam3 gate 0.08", PAPER_SKIP), ("radio-sam3 no gate", 0.0)] if name == "radio-sam3" else [(name, 0.0)]):
             rows.append({"pair": row_name, "model": what, **{f"{k}_ms": round(v, 2) for k, v in t.items()},
@@ -289,6 +370,11 @@ def main(argv: list[str] | None = None) -> int:
         del enc, det
         if cuda:
             torch.cuda.empty_cache()
+    if args.weights is not None and not rows:
+        print(f"perception benchmark: no real weights load from {args.weights} ({'; '.join(missing)})")
+        return 0
+    for line in missing:
+        print(f"  skipped {line}", file=sys.stderr)
     paper = {"radio-sam3 gate 0.08": "C-RADIO + gate 0.08", "radio-sam3 no gate": "C-RADIO (no gate)", "blip2-yolo-mobilesam": "BLIP-2 + YOLOv7 + MobileSAM"}
     print(f"\ndevice: {torch.cuda.get_device_name() if cuda else 'cpu'} ({torch.get_num_threads()} threads); {frames} frames, medians in ms")
     print(f"{'pair':22} {'encode':>9} {'gate':>7} {'detect':>9} {'skip':>5} {'step':>9} {'paper s/step':>12}  model")
@@ -299,7 +385,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['step_ms']:9.1f} {('%.3f' % p) if p else '-':>12}  {r['model']}")
     if cuda:
         print("paper latencies (Table III) are the whole method per step on the authors' GPU; these rows are perception only")
-    print(json.dumps({"benchmark": "perception", "device": device, "frames": frames, "full_size": full, "rows": rows}))
+    for name, split in splits.items():  # the paper's Table VII: 33.9 / 19.2 / 56.3 / 72.2 / 15.8 ms, 197.4 in all (Go2 deployment)
+        print(f"Table VII split, {name} (median ms per step, {split.get('steps')} steps): " +
+              ", ".join(f"{k} {v}" for k, v in split.items() if k != "steps"))
+    print(json.dumps({"benchmark": "perception", "device": device, "frames": frames, "full_size": full, "rows": rows,
+                      "real_weights": args.weights is not None, "table_vii_ms": splits, "skipped": missing}))
     return 0
 
 

@@ -126,10 +126,11 @@ def tiny_grounding_dino(tmp_dir: str, seed: int = 0):
     path = os.path.join(tmp_dir, "vocab.txt")
     with open(path, "w") as f:
         f.write("\n".join(vocab))
-    processor = GroundingDinoProcessor(
-        image_processor=GroundingDinoImageProcessor(size={"shortest_edge": 128, "longest_edge": 128}),
-        tokenizer=BertTokenizerFast(path),
-    )
+    try:
+        image_processor = GroundingDinoImageProcessor(size={"shortest_edge": 128, "longest_edge": 128})
+    except ImportError as exc:  # older transformers (5.4) build it on torchvision, which the baselines extra installs
+        pytest.skip(f"transformers {__import__('transformers').__version__}'s GroundingDinoImageProcessor needs torchvision: {exc}")
+    processor = GroundingDinoProcessor(image_processor=image_processor, tokenizer=BertTokenizerFast(path))
     cfg = GroundingDinoConfig(
         backbone_config=SwinConfig(image_size=128, patch_size=4, embed_dim=8, depths=[1, 1, 1, 1], num_heads=[1, 1, 1, 1],
                                    window_size=2, out_features=["stage2", "stage3", "stage4"]),
