@@ -18,8 +18,9 @@ _ENV = ("HF_HOME", "HF_HUB_OFFLINE", "TORCH_HOME", "MOBILE_SAM_CHECKPOINT", "AEC
 
 @pytest.fixture
 def bench(monkeypatch):
-    for key in _ENV:  # the benchmark points these at --weights DIR; restore them after
-        monkeypatch.delenv(key, raising=False)
+    for key in _ENV:  # the benchmark points these at --weights DIR; undo them after (setenv records an absent key)
+        monkeypatch.setenv(key, "")
+        monkeypatch.delenv(key)
     monkeypatch.syspath_prepend(str(ROOT))
     spec = importlib.util.spec_from_file_location("perception_bench", ROOT / "benchmarks" / "perception.py")
     module = importlib.util.module_from_spec(spec)
