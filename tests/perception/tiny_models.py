@@ -44,7 +44,7 @@ def tiny_sam3(seed: int = 0, image_size: int = 56):
     torch = pytest.importorskip("torch")
     transformers = pytest.importorskip("transformers")
     if not hasattr(transformers, "Sam3Model"):
-        pytest.skip(f"transformers {transformers.__version__} has no Sam3Model (needs >= 5.0)")
+        pytest.skip(f"transformers {transformers.__version__} has no Sam3Model (the sam3 extra needs >= 5.4)")
     from transformers import Sam3Config, Sam3Model, Sam3ViTConfig
 
     cfg = Sam3Config(

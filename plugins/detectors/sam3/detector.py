@@ -82,7 +82,7 @@ def _sam3_classes():
         from aecnav_cli.errors import BackendUnavailable
 
         raise BackendUnavailable(
-            f"{_BACKEND} needs transformers with Sam3Model (>= 5.0): pip install -U 'aecnav[sam3]' ({exc})"
+            f"{_BACKEND} needs transformers with Sam3Model (5.4 to 5.27.1; 5.0 to 5.3 also need torchvision): pip install 'aecnav[sam3]' ({exc})"
         ) from exc
     return Sam3Model, Sam3Processor, Sam3VisionEncoderOutput
 
