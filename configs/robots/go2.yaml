@@ -1,6 +1,6 @@
 # A Unitree Go2 + RealSense D455 behind `aecnav robot bridge` (docs/robot.md), with the paper's
 # perception: C-RADIOv4 (siglip2-g + sam3 adaptors) and SAM3 on the shared features.
-#   aecnav robot go2 --target "coffee machine" --url ws://192.168.123.18:8765 --token ...
+#   aecnav robot go2 --trust-remote-code --target "coffee machine" --url ws://192.168.123.18:8765 --token ...
 robot:
   type: go2
   url: ws://127.0.0.1:8765

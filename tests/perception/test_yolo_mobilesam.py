@@ -1,8 +1,8 @@
 """The yolo-mobilesam baseline detector: prompt routing, cross-prompt fusion, and MobileSAM vit_t.
 
 MobileSAM (``mobile_sam``) imports timm, and timm imports torchvision, which PyPI cannot provide
-beside this venv's torch 2.13: its tests skip here and run in a venv with torchvision
-(``/work/venv-tv``, see docs/perception.md). Routing and fusion run everywhere with box-shaped masks.
+beside CI's CPU build of torch 2.13: its tests skip there and run in `.ci/perception-matrix hi`
+(torch 2.14.1 + torchvision 0.29.1, docs/perception.md). Routing and fusion run everywhere with box-shaped masks.
 """
 
 from __future__ import annotations
