@@ -8,6 +8,8 @@ Layout (sizes from ``header["render"]``)::
     +----------------------------+------------------+
     | caption: step, action, per-stage ms, top cluster |   caption_h rows
     +-----------------------------------------------+
+    | legend: every mark, line and colour, the colour bars  |   legend_h rows
+    +-----------------------------------------------+
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import cv2
 import numpy as np
 
 from aecnav_cli.viz import palette as P
+from aecnav_cli.viz.legend import DEFAULT_LEGEND_H, render_legend
 from aecnav_cli.viz.topdown import cluster_status, render_topdown
 
 DEFAULT_PANEL_H = 384
@@ -31,16 +34,22 @@ def _round16(x: float) -> int:
     return max(16, int(round(x / 16.0)) * 16)
 
 
-def render_layout(camera_w: int, camera_h: int, panel_h: int = DEFAULT_PANEL_H, caption_h: int = DEFAULT_CAPTION_H) -> dict[str, int]:
+def render_layout(camera_w: int, camera_h: int, panel_h: int = DEFAULT_PANEL_H, caption_h: int = DEFAULT_CAPTION_H,
+                  legend_h: int = DEFAULT_LEGEND_H) -> dict[str, int]:
     """The ``header["render"]`` block for a camera of ``camera_w`` x ``camera_h`` pixels."""
     left_w = _round16(panel_h * camera_w / max(camera_h, 1))
-    return {"panel_h": _round16(panel_h), "left_w": left_w, "caption_h": _round16(caption_h)}
+    return {"panel_h": _round16(panel_h), "left_w": left_w, "caption_h": _round16(caption_h), "legend_h": _round16(legend_h)}
+
+
+def legend_height(header: dict[str, Any]) -> int:
+    """Rows of the legend strip; a log recorded before the strip existed is replayed with one too."""
+    return int(header["render"].get("legend_h", DEFAULT_LEGEND_H))
 
 
 def frame_size(header: dict[str, Any]) -> tuple[int, int]:
     """(height, width) of every frame of the log with this header."""
     r = header["render"]
-    return r["panel_h"] + r["caption_h"], r["left_w"] + r["panel_h"]
+    return r["panel_h"] + r["caption_h"] + legend_height(header), r["left_w"] + r["panel_h"]
 
 
 def _clusters_by_id(rec: dict[str, Any]) -> dict[int, dict[str, Any]]:
@@ -91,8 +100,8 @@ def render_left(rec: dict[str, Any], header: dict[str, Any]) -> np.ndarray:
             cv2.drawContours(img, contours, -1, P.STATUS[status], 2, cv2.LINE_AA)
             ys, xs = np.nonzero(mask)
             if len(xs):
-                label = f"g{det.get('goal_score', 0):.2f} c{det.get('confuser_score', 0):.2f}"
-                label += f" #{cid}" if cid is not None else " (dropped)"
+                label = f"goal {det.get('goal_score', 0):.2f} look-alike {det.get('confuser_score', 0):.2f}"
+                label += f" -> #{cid}" if cid is not None else " -> dropped"
                 (tw, _), _ = cv2.getTextSize(label, P.FONT, 0.4, 1)
                 x = min(int(xs.min()) + 3, W - tw - 4)
                 y = max(int(ys.min()) - 5, 42 if x < BADGE_W else 14)  # keep clear of the gate badge
@@ -112,7 +121,7 @@ def render_left(rec: dict[str, Any], header: dict[str, Any]) -> np.ndarray:
     cv2.rectangle(img, (4, 4), (14 + tw, 12 + th), colour, -1)
     cv2.putText(img, badge, (9, 8 + th), P.FONT, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
     if rec.get("scene_score") is not None:
-        P.label(img, f"scene score {rec['scene_score']:.3f}", (8, H - 8), P.TEXT, scale=0.4)
+        P.label(img, f"scene score (cosine) {rec['scene_score']:.3f}", (8, H - 8), P.TEXT, scale=0.4)
     return img
 
 
@@ -124,7 +133,7 @@ def caption_lines(rec: dict[str, Any], header: dict[str, Any]) -> list[str]:
         line1 += f"   ({rec['reason']})"
     ms = rec.get("stage_ms") or {}
     names = [s for s in STAGE_ORDER if s in ms] + sorted(k for k in ms if k not in STAGE_ORDER)
-    line2 = "ms  " + "  ".join(f"{n} {float(ms[n]):.1f}" for n in names) if names else "ms  -"
+    line2 = "ms this step:  " + "  ".join(f"{n} {float(ms[n]):.1f}" for n in names) if names else "ms this step:  -"
     gate = rec.get("gate") or {}
     if gate.get("calls"):
         line2 += f"     gate skipped {gate.get('skips', 0)}/{gate['calls']}"
@@ -132,9 +141,11 @@ def caption_lines(rec: dict[str, Any], header: dict[str, Any]) -> list[str]:
     if clusters:
         top = max(clusters, key=lambda c: float(c.get("belief", 0.0)))
         status = cluster_status(top, float(header.get("tau_stop", 1.0)))
-        line3 = f"top cluster #{top['id']} {top.get('label') or ''}  l={float(top.get('belief', 0)):+.2f} ({status})"
-        line3 += f"  n_obs {top.get('n_obs', 0)}" + ("  COMMITTED" if top.get("committed") else "")
-        line3 += f"   clusters {len(clusters)}"
+        label = f" (looks most like '{top['label']}')" if top.get("label") else ""
+        n_obs = int(top.get("n_obs", 0))
+        line3 = (f"highest belief: cluster #{top['id']}{label}, belief {float(top.get('belief', 0)):+.2f} log-odds "
+                 f"({P.STATUS_WORDS[status]}), {n_obs} observation{'' if n_obs == 1 else 's'}")
+        line3 += ("  COMMITTED" if top.get("committed") else "") + f"   ({len(clusters)} clusters)"
     else:
         line3 = "no clusters yet"
     return [line1, line2, line3]
@@ -158,4 +169,7 @@ def render_frame(record: dict[str, Any], header: dict[str, Any]) -> np.ndarray:
             top = max(ms_top, key=lambda c: float(c.get("belief", 0.0)))
             colour = P.STATUS[cluster_status(top, float(header.get("tau_stop", 1.0)))]
         cv2.putText(out, s, (8, r["panel_h"] + 4 + step_px * (i + 1) - 4), P.FONT, 0.45, colour, 1, cv2.LINE_AA)
+    legend_h = legend_height(header)
+    if legend_h:
+        out[H - legend_h :] = render_legend(record, header, W, legend_h)
     return out

@@ -28,6 +28,8 @@ TEXT = (235, 235, 235)
 DIM = (150, 150, 150)
 STATUS = {"goal": (0, 220, 70), "rejected": (235, 45, 45), "undecided": (245, 215, 0), "unassigned": (200, 200, 200)}
 """Cluster belief -> colour: goal green, confuser/rejected red, undecided yellow; a detection no cluster took: grey."""
+STATUS_WORDS = {"goal": "goal", "rejected": "not goal", "undecided": "unsure", "unassigned": "dropped"}
+"""Cluster status -> the word a frame prints for it (the legend uses the same words)."""
 GATE_OPEN = (0, 150, 60)
 GATE_CLOSED = (150, 40, 40)
 RAYS_PER_VIEWPOINT = 7
@@ -58,11 +60,11 @@ def label(img: np.ndarray, s: str, org: tuple[int, int], colour: tuple[int, int,
 
 def label_inside(img: np.ndarray, s: str, anchor: tuple[int, int], colour: tuple[int, int, int], scale: float = 0.38,
                  min_y: int = 14) -> None:
-    """Outlined text right of and above ``anchor``, moved left/down so that it stays inside ``img``."""
+    """Boxed text right of and above ``anchor``, moved left/down so that it stays inside ``img``."""
     (tw, th), _ = cv2.getTextSize(s, FONT, scale, 1)
     x, y = int(anchor[0]) + 6, int(anchor[1]) - 6
     if x + tw > img.shape[1] - 2:
         x = int(anchor[0]) - 6 - tw
-    x = max(2, x)
-    y = min(max(y, min_y, th + 2), img.shape[0] - 4)
-    text(img, s, (x, y), colour, scale)
+    x = max(4, x)
+    y = min(max(y, min_y, th + 4), img.shape[0] - 4)
+    label(img, s, (x, y), colour, scale)  # on a dark box: readable over cells of its own colour

@@ -27,6 +27,7 @@ import numpy as np
 from aecnav_cli.kinds import Observation
 from aecnav_cli.viz import steplog as S
 from aecnav_cli.viz.frame import render_frame, render_layout
+from aecnav_cli.viz.legend import plan_north_rad
 from aecnav_cli.viz.paths import safe_name
 from aecnav_cli.viz.video import Mp4Writer, have_ffmpeg, write_gif
 
@@ -70,6 +71,12 @@ def _goals_xy(goals: Any) -> np.ndarray | None:
         return None
     a = np.asarray(goals, np.float64)
     return np.zeros((0, 2)) if a.size == 0 else a.reshape(-1, a.shape[-1])[:, :2]
+
+
+def _plan_north(obs: Observation) -> float | None:
+    """Where the house plan's up lies in the episode frame (radians), when the world tells it."""
+    north = plan_north_rad(getattr(obs.truth, "extra", None) if obs.truth is not None else None)
+    return None if north is None else round(north, 5)
 
 
 def _floats(a: Any, nd: int = 4) -> list:
@@ -344,6 +351,7 @@ class EpisodeRecorder:
             "depth_stride": depth_stride(cam.width, cam.height),
             "fps": self.fps,
             "render": render_layout(cam.width, cam.height),
+            "plan_north_rad": _plan_north(obs),
         }
         if self.log:
             self._writer = S.StepLogWriter(self.log_dir, self.header)

@@ -1,7 +1,9 @@
 """The right panel of a frame: the top-down map of one step-log record, drawn with OpenCV.
 
-The map crop is fitted into a square panel, north up: image rows run against world +y (grid rows),
-so counter-clockwise headings look counter-clockwise. Raster layers (obstacles, explored area, value
+The map crop is fitted into a square panel in the episode frame: the agent starts facing right
+(+x), image up is world +y (the start's left), so counter-clockwise headings look counter-clockwise.
+A compass top right repeats the start heading and, when the world tells it, points "N" at the up of
+the house's plan (``plan.png`` of ``aecnav sim preview``). Raster layers (obstacles, explored area, value
 heat, frontier and cluster cells) are painted with array indexing; the vector layers (paths, rays,
 trajectory, markers) with cv2 polylines and circles.
 """
@@ -207,7 +209,8 @@ def render_topdown(rec: dict[str, Any], header: dict[str, Any], size_px: int) ->
             u, v = (int(x) for x in np.round(view.world_to_px(np.asarray(c["centroid_xy"]))))
             if c.get("committed"):
                 cv2.circle(panel, (u, v), 9, P.COMMITTED, 2, cv2.LINE_AA)
-            P.label_inside(panel, f"#{c['id']} {float(c.get('belief', 0.0)):+.1f}", (u, v), colour)
+            word = P.STATUS_WORDS[cluster_status(c, tau_stop)]
+            P.label_inside(panel, f"#{c['id']} {word} {float(c.get('belief', 0.0)):+.1f}", (u, v), colour)
 
     # Goal instances (ground truth) as rings, the trajectory, its start and the agent.
     for g in np.asarray(rec.get("goals_xy") or [], np.float64).reshape(-1, 2):
@@ -229,7 +232,23 @@ def render_topdown(rec: dict[str, Any], header: dict[str, Any], size_px: int) ->
         cv2.arrowedLine(panel, a, b, P.AGENT, 2, cv2.LINE_AA, tipLength=0.4)
         cv2.circle(panel, a, 4, P.AGENT, -1, cv2.LINE_AA)
 
-    lo, hi = (m.get("value_range") or [0.0, 0.0])[:2]
     width_m = view.shape_cells[1] * view.cell_size
-    P.label(panel, f"value {lo:.2f}..{hi:.2f}   {width_m:.1f} m wide", (8, size_px - 8), P.TEXT, scale=0.38)
+    P.label(panel, f"map {width_m:.1f} m wide", (8, size_px - 8), P.TEXT, scale=0.38)
+    _compass(panel, header.get("plan_north_rad"))
     return panel
+
+
+def _compass(panel: np.ndarray, north_rad: float | None) -> None:
+    """Top right: the start heading (always +x, right) and, when known, the house plan's up ("N")."""
+    size = panel.shape[1]
+    c = np.array([size - 26.0, 26.0])
+    cv2.circle(panel, (int(c[0]), int(c[1])), 19, (0, 0, 0), -1, cv2.LINE_AA)
+    cv2.arrowedLine(panel, (int(c[0]) - 12, int(c[1])), (int(c[0]) + 14, int(c[1])), P.DIM, 1, cv2.LINE_AA, tipLength=0.3)
+    if north_rad is None:
+        return
+    d = np.array([math.cos(north_rad), -math.sin(north_rad)])  # image v points to world -y
+    tip = c + 13.0 * d
+    cv2.arrowedLine(panel, tuple(int(x) for x in np.round(c - 8.0 * d)), tuple(int(x) for x in np.round(tip)),
+                    P.TEXT, 2, cv2.LINE_AA, tipLength=0.35)
+    lab = c + 22.0 * d
+    P.text(panel, "N", (int(lab[0]) - 4, int(lab[1]) + 4), P.TEXT, scale=0.38)

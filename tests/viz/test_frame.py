@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from aecnav_cli.viz import palette as P
-from aecnav_cli.viz.frame import frame_size, render_frame, render_left
+from aecnav_cli.viz.frame import caption_lines, frame_size, legend_height, render_frame, render_left
+from aecnav_cli.viz.legend import plan_north_rad, value_bar_colours
 from aecnav_cli.viz.recorder import MAP_MARGIN_CELLS, EpisodeRecorder
 
 from . import viz_fakes as F
@@ -35,8 +36,8 @@ def test_frame_has_the_layout_size(recorded):
     record, header = recorded
     frame = render_frame(record, header)
     assert frame.shape == (*frame_size(header), 3) and frame.dtype == np.uint8
-    # 160 x 120 camera at a 384-px panel: 512 px of RGB, a 384-px square map, a 64-px caption.
-    assert frame.shape == (448, 896, 3)
+    # 160 x 120 camera at a 384-px panel: 512 px of RGB, a 384-px square map, a 64-px caption, a 64-px legend.
+    assert frame.shape == (512, 896, 3)
 
 
 def test_goal_cluster_drawn_in_goal_colour_at_its_map_cell(recorded):
@@ -98,3 +99,45 @@ def test_gate_badge_shows_a_closed_gate(recorded):
 def test_render_is_pure(recorded):
     record, header = recorded
     assert np.array_equal(render_frame(record, header), render_frame(record, header))
+
+
+def test_legend_strip_shows_every_colour_the_panels_use(recorded):
+    record, header = recorded
+    frame = render_frame(record, header)
+    legend = frame[-legend_height(header):]
+    colours = {tuple(c) for c in legend.reshape(-1, 3)}
+    for name in ("GOAL_TRUTH", "TRAJECTORY", "START", "PLAN_PATH", "CHOSEN", "UTILITY_LOW", "UTILITY_HIGH"):
+        assert getattr(P, name) in colours, name
+    for status in ("goal", "undecided", "rejected", "unassigned"):
+        assert P.STATUS[status] in colours, status
+
+
+def test_value_colour_bar_matches_the_map_cells():
+    """The legend's value bar is the colour an explored cell of each value level gets on the map."""
+    from aecnav_cli.viz.topdown import _base_layer
+
+    q = np.array([[0, 128, 255]], np.uint8)
+    cells = _base_layer({"map_obstacles": np.zeros((1, 3), bool), "map_explored": np.ones((1, 3), bool),
+                         "map_valued": np.ones((1, 3), bool), "map_value": q})
+    bar = value_bar_colours()
+    assert np.array_equal(cells[0], bar[[0, 128, 255]])
+    assert not np.array_equal(bar[0], bar[255])
+
+
+def test_plan_north_follows_the_start_heading():
+    """A start facing the house's +y (yaw 90 deg) puts the plan's up along the episode's +x (0 rad)."""
+    from aecnav_cli.datasets.frames import planar_pose
+
+    for yaw_deg, north_deg in ((90.0, 0.0), (0.0, 90.0), (180.0, -90.0)):
+        T = np.linalg.inv(planar_pose(1.0, 2.0, 0.0, np.radians(yaw_deg)))
+        got = np.degrees(plan_north_rad({"episode_from_house": T}))
+        assert abs((got - north_deg + 180.0) % 360.0 - 180.0) < 1e-6, (yaw_deg, got)
+    assert plan_north_rad({}) is None
+
+
+def test_cluster_labels_say_what_the_belief_means(recorded):
+    record, header = recorded
+    lines = caption_lines(record, header)
+    assert "belief +2.00 log-odds (goal)" in lines[2] and "COMMITTED" in lines[2]
+    rejected = dict(record, clusters=[dict(c, belief=-3.0, committed=False) for c in record["clusters"]])
+    assert "(not goal)" in caption_lines(rejected, header)[2]
