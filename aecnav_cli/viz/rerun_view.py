@@ -11,8 +11,10 @@ of a run side by side and each has its own ``step`` timeline. What a step shows 
 - ``--rrd PATH`` saves the recordings: a ``PATH`` ending in ``.rrd`` holds one episode (like
   ``--record-frames``' ``.npz``); any other ``PATH`` is a folder with ``<episode>.rrd`` per episode.
   A file is written under a temp name and renamed when its episode ends, so a ``.rrd`` that exists
-  is complete. Open one later with ``rerun FILE.rrd``. Files have no footer (chunk index), which
-  would grow in memory with the episode; ``rerun rrd optimize`` adds one.
+  is complete. Open one later with ``rerun FILE.rrd``. The stream is written without rerun's
+  footer (its chunk index would grow in memory with the episode); when the episode ends, rerun's
+  own ``rerun rrd optimize`` rewrites the finished file with its footer, in a separate process, so
+  ``rerun rrd verify`` and random-access readers accept it (:func:`add_footer`).
 
 rerun-sdk is imported only here, only when one of the two is asked for; without it they fail with a
 one-line error naming the install command. In the loop, the runner calls a :class:`RerunSink`
@@ -22,6 +24,8 @@ exactly where it calls the recorder (``add_step`` after every agent step, ``clos
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
 import sys
 import uuid
 from dataclasses import dataclass
@@ -138,10 +142,55 @@ class RerunStream:
         if not self._header_logged:  # an episode with no step: leave no empty file behind
             self._tmp.unlink(missing_ok=True)
             return None
+        add_footer(self._tmp)
         make_user_file(self._tmp)
         os.replace(self._tmp, self.final)
         self._tmp = None
         return self.final
+
+
+FOOTER_TIMEOUT_S = 120.0
+"""``rerun rrd optimize`` takes about 1 s for a 100-step 640x480 episode (13 MB); past this it is stopped."""
+
+
+def rerun_cli() -> list[str] | None:
+    """The command that runs rerun's CLI (the binary rerun-sdk ships), or None when it is absent."""
+    try:
+        import rerun_cli as pkg  # the binary's package, installed with rerun-sdk
+    except ImportError:
+        pkg = None
+    if pkg is not None:
+        exe = Path(pkg.__file__).parent / "rerun"
+        if exe.is_file() and os.access(exe, os.X_OK):
+            return [str(exe)]
+    found = shutil.which("rerun")
+    return [found] if found else None
+
+
+def add_footer(path: Path) -> bool:
+    """Rewrite the finished ``.rrd`` at ``path`` with rerun's footer (``rerun rrd optimize``), in place.
+
+    True when it did. Without rerun's CLI, or when it fails, the file stays as streamed (the viewer
+    reads it) and one line on stderr says how to add the footer later.
+    """
+    cmd = rerun_cli()
+    out = path.with_name(path.name + ".opt")
+    why = "rerun's command-line tool was not found"
+    if cmd is not None:
+        try:
+            done = subprocess.run([*cmd, "rrd", "optimize", str(path), "-o", str(out)], capture_output=True,
+                                  text=True, timeout=FOOTER_TIMEOUT_S, stdin=subprocess.DEVNULL)
+            if done.returncode == 0 and out.is_file() and out.stat().st_size > 0:
+                os.replace(out, path)
+                return True
+            why = (done.stderr.strip().splitlines() or [f"exit status {done.returncode}"])[-1]
+        except (OSError, subprocess.SubprocessError) as exc:
+            why = f"{type(exc).__name__}: {exc}"
+        finally:
+            out.unlink(missing_ok=True)
+    print(f"warning: {path.name} is saved without rerun's footer ({why}); the viewer reads it as it is, "
+          f"`rerun rrd optimize FILE -o OUT` adds the footer", file=sys.stderr)
+    return False
 
 
 class RerunSink:

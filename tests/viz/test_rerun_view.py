@@ -318,3 +318,26 @@ def test_occupancy_map_is_a_labelled_segmentation_north_up(tmp_path):
     context = [r["AnnotationContext:context"][0] for r in rows(path, "/map/occupancy") if "AnnotationContext:context" in r]
     labels = [c["class_description"]["info"]["label"] for c in context[0]]
     assert labels == ["unknown", "explored", "obstacle"]
+
+
+def test_saved_rrd_passes_reruns_verify_and_its_indexed_reader(tmp_path):
+    """The footer the episode's end adds is what `rerun rrd verify` and RrdReader(...).store() need."""
+    import subprocess
+
+    from aecnav_cli.viz.rerun_view import rerun_cli
+
+    path = fake_rrd(tmp_path)
+    cmd = rerun_cli()
+    assert cmd is not None, "rerun-sdk ships its command-line tool"
+    done = subprocess.run([*cmd, "rrd", "verify", str(path)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stdout + done.stderr
+    RrdReader(path).store()  # raised "Missing RRD footer" on the streamed file
+
+
+def test_rrd_without_reruns_cli_stays_as_streamed_and_says_so(tmp_path, monkeypatch, capsys):
+    from aecnav_cli.viz import rerun_view
+
+    monkeypatch.setattr(rerun_view, "rerun_cli", lambda: None)
+    path = fake_rrd(tmp_path)
+    assert path.is_file() and "saved without rerun's footer" in capsys.readouterr().err
+    assert BASE <= entities(path)  # still a whole recording, read by streaming
