@@ -317,6 +317,8 @@ def ablate(
     overrides: Optional[List[str]] = SetOption,
     episodes: Optional[int] = typer.Option(None, "--episodes", "-n", help="episodes per variant"),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="ablation folder (default: results/ablate-<timestamp>); rerun to resume"),
+    spread_houses: bool = typer.Option(False, "--spread-houses", help="take the episodes round-robin over the houses "
+                                       "(run.spread_houses=true): a small subset the intervals can use"),
     trust_remote_code: bool = TrustOption,
 ) -> None:
     """Run every variant of a grid on the same episodes; write table.md, table.csv (and a lambda heatmap)."""
@@ -328,7 +330,7 @@ def ablate(
     from aecnav_cli.safeyaml import read_yaml_file
 
     read_yaml_file(grid, "grid file")  # size, nesting and alias limits before the grid is parsed
-    cfg = load_config(config, overrides or [])
+    cfg = load_config(config, [*(overrides or []), *(["run.spread_houses=true"] if spread_houses else [])])
     if trust_remote_code:
         from aecnav_cli.trust import grant
 
@@ -340,6 +342,11 @@ def ablate(
         table = run_ablation(cfg, grid, episodes=episodes, out_dir=out, progress=progress)
     console.print(Path(table).read_text())
     console.print(f"tables: {table}, {Path(table).with_suffix('.csv')}")
+    from aecnav_cli.bench.ablate import ablation_rows, house_warning
+
+    warn = house_warning(ablation_rows(Path(out)))
+    if warn:
+        console.print(f"[bold yellow]{warn}[/]")
 
 
 @app.command()

@@ -30,6 +30,9 @@ class RunSection(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     episodes: int | None = Field(None, ge=1, description="run the first N episodes of the world's set; null = all")
+    spread_houses: bool = Field(False, description="take the episodes round-robin over the houses (scene ids), in the "
+                                "set's order, so a small run covers as many houses as it has episodes; false = the "
+                                "set's order (its first episodes may all be in one house)")
     workers: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1, description="parallel worker processes (default: the number of cores)")
     executor: Literal["local", "ray"] = Field("local", description="local worker processes, or a Ray cluster")
     ray_address: str | None = Field(None, description="Ray cluster address for executor=ray (null = start a local Ray)")

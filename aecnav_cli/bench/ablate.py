@@ -59,6 +59,9 @@ from aecnav_cli.errors import AecnavError
 from aecnav_cli.safeyaml import read_yaml_file
 
 MANIFEST = "ablation.json"
+MIN_HOUSES = 5
+"""Fewer houses than this and the house-clustered intervals say nothing: with one house a resample
+is that house every time, so an interval is the whole range the episodes allow."""
 AblationProgress = Callable[[str, int, int, "dict | None"], None]
 """``progress(variant_name, done, total, result)``: as ``run_benchmark``'s progress, per variant."""
 
@@ -328,6 +331,18 @@ def table_markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def house_warning(rows: list[dict[str, Any]]) -> str | None:
+    """One line when the rows' shared episodes come from fewer than MIN_HOUSES houses, else None."""
+    houses = max((r["houses"] for r in rows), default=0)
+    if not rows or houses >= MIN_HOUSES:
+        return None
+    n = max((r["n"] for r in rows), default=0)
+    return (f"warning: the {n} episodes come from {houses} house{'' if houses == 1 else 's'}, and the intervals resample "
+            f"houses: with fewer than {MIN_HOUSES} they cannot tell the variants apart, so no difference in this table "
+            f"means anything. Take episodes spread over the houses: --spread-houses (run.spread_houses=true) with "
+            f"--episodes N of at least {MIN_HOUSES} houses' worth (docs/ablations.md).")
+
+
 def write_tables(out_dir: Path) -> Path:
     """(Re)write table.md, table.csv and, for a two-axis grid, heatmap.png from the runs; returns table.md."""
     out_dir = Path(out_dir)
@@ -338,7 +353,9 @@ def write_tables(out_dir: Path) -> Path:
             "median / mean over the episodes that sighted the goal). Differences are variant - base over the same episodes "
             "(d first sighting counts an episode that never sighted the goal at the step budget); intervals: "
             f"{INTERVAL_NOTE} ({houses} house{'' if houses == 1 else 's'}, {manifest.get('bootstrap_samples', 2000)} resamples, seed {manifest.get('seed', 0)}).\n")
-    R.atomic_write_text(out_dir / "table.md", f"# Ablation: {manifest['grid_file']}\n\n" + table_markdown(rows) + "\n" + note)
+    warn = house_warning(rows)
+    head = f"# Ablation: {manifest['grid_file']}\n\n" + (f"> **{warn}**\n\n" if warn else "")
+    R.atomic_write_text(out_dir / "table.md", head + table_markdown(rows) + "\n" + note)
     buf = io.StringIO()
     fields = ["group", "variant", "n", "errors", "sr", "spl", "steps", "s_per_episode", "ms_per_step",
               "gate_skip_rate", "d_sr", "d_sr_lo", "d_sr_hi", "folder", "same_run_as", "sighting_median", "sighting_mean",

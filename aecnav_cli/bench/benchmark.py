@@ -14,7 +14,7 @@ import yaml
 from aecnav_cli.bench import results as R
 from aecnav_cli.bench.executors import LocalPool, Outputs, RunnerFactory, execute
 from aecnav_cli.bench.lock import FolderLock
-from aecnav_cli.bench.runner import EpisodeRunner
+from aecnav_cli.bench.runner import EpisodeRunner, select_episodes
 from aecnav_cli.bench.summary import write_summary
 from aecnav_cli.errors import AecnavError
 from aecnav_cli.kinds import EpisodeSpec
@@ -25,7 +25,7 @@ counts the episodes a resume found already finished), then once per finished epi
 
 
 def list_episodes(cfg: Any, registry: Any = None) -> list[EpisodeSpec]:
-    """The first ``run.episodes`` of the world's episode set, building only the world."""
+    """The run's episodes of the world's set (``runner.select_episodes``), building only the world."""
     if registry is None:
         from aecnav_cli.plugins import get_registry
 
@@ -35,8 +35,7 @@ def list_episodes(cfg: Any, registry: Any = None) -> list[EpisodeSpec]:
         specs = list(world.episodes())
     finally:
         world.close()
-    n = cfg.run.episodes
-    return specs[:n] if n is not None else specs
+    return select_episodes(specs, cfg.run.episodes, cfg.run.spread_houses)
 
 
 def check_episode_list(specs: list[EpisodeSpec], cfg: Any) -> None:
@@ -277,6 +276,10 @@ def _num(x: float | None, fmt: str = "{:.2f}") -> str:
     return "-" if x is None else fmt.format(x)
 
 
+COMPILE_SHOWN_S = 0.05
+"""The summary table names the compile time from this many seconds on."""
+
+
 def format_summary_table(summary: dict, title: str = "Benchmark summary"):
     """A rich Table of a summary (SR, SPL and soft SPL in percent, like the paper)."""
     from rich.table import Table
@@ -298,6 +301,8 @@ def format_summary_table(summary: dict, title: str = "Benchmark summary"):
         ("method ms / step", _num(summary.get("ms_per_step"), "{:.1f}")),
         ("gate skip rate (%)", _pct(summary.get("gate_skip_rate"))),
     ]
+    if (summary.get("compile_s") or 0.0) >= COMPILE_SHOWN_S:
+        rows.append(("compiling kernels (s, first run; not in the figures above)", _num(summary["compile_s"], "{:.1f}")))
     for name, st in (summary.get("stages") or {}).items():
         rows.append((f"  {name} ms (median / p95)", f"{_num(st.get('median_ms'), '{:.1f}')} / {_num(st.get('p95_ms'), '{:.1f}')}"))
     for cause, count in (summary.get("failure_causes") or {}).items():

@@ -23,7 +23,7 @@ _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2em auto;max-width:1100px;color:#222;padding:0 1em}
 h1{font-size:1.5em}h2{font-size:1.2em;margin-top:1.8em;border-bottom:1px solid #ddd}
 table{border-collapse:collapse;margin:.6em 0;font-size:.9em}td,th{border:1px solid #ccc;padding:.25em .6em;text-align:right}
-th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}.note{color:#666;font-size:.9em}
+th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}.note{color:#666;font-size:.9em}.warning{color:#8a4b00;background:#fff4e0;border:1px solid #e0b060;padding:.4em .6em}
 img{max-width:100%;margin:.4em .6em .4em 0}pre{background:#f6f6f6;padding:.6em;overflow-x:auto;font-size:.8em}
 table.sortable th{cursor:pointer;user-select:none}table.sortable th:after{content:" \\2195";color:#aaa}
 tr.fail td:nth-child(4){color:#b22}tr.ok td:nth-child(4){color:#282}
@@ -88,6 +88,8 @@ def run_sections(result_dir: Path) -> str:
         ("DTG (m)", _num(s["dtg_m"])), ("steps / episode", _num(s["mean_steps"], "{:.1f}")),
         ("path length (m)", _num(s["mean_path_length_m"])), ("s / episode", _num(s["s_per_episode"])),
         ("method ms / step", _num(s["ms_per_step"], "{:.1f}")), ("gate skip rate (%)", _pct(s["gate_skip_rate"])),
+        *([("compiling kernels (s, first run; not in s / episode nor ms / step)", _num(s["compile_s"], "{:.1f}"))]
+          if (s.get("compile_s") or 0.0) >= 0.05 else []),
     ])]
     cats = s["per_category"]
     parts += ["<h2>Per goal category</h2>",
@@ -165,13 +167,15 @@ def episode_table(result_dir: Path, episodes: list[dict[str, Any]]) -> str:
 
 def ablation_sections(out_dir: Path) -> str:
     """The HTML sections of an ablation folder."""
-    from aecnav_cli.bench.ablate import COLUMNS, _cells, ablation_rows
+    from aecnav_cli.bench.ablate import COLUMNS, _cells, ablation_rows, house_warning
     from aecnav_cli.bench.stats import INTERVAL_NOTE
 
     out_dir = Path(out_dir)
     rows = ablation_rows(out_dir)
     manifest = json.loads((out_dir / "ablation.json").read_text())
-    parts = ["<h2>Variants</h2>", _table(COLUMNS, [_cells(r) for r in rows]),
+    warn = house_warning(rows)
+    parts = ["<h2>Variants</h2>", f'<p class="warning"><strong>{_e(warn)}</strong></p>' if warn else "",
+             _table(COLUMNS, [_cells(r) for r in rows]),
              '<p class="note">SR, SPL, never sighted, gate skip, dSR and dSPL in %; first sighting in steps. Differences are '
              'paired over the same episodes; intervals: ' + INTERVAL_NOTE + '.</p>']
     heat = out_dir / "heatmap.png"

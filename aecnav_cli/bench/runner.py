@@ -23,6 +23,11 @@ Failure causes, decided once the episode ended, first match wins:
 Two more causes come from the executor, for an episode that never returned a result (its record
 carries ``error`` too): ``timeout`` (past ``run.episode_timeout_s``) and ``crashed`` (its worker
 process died; ``signal`` names how). See :mod:`aecnav_cli.bench.workers`.
+
+Compilation: ``compile_s`` is the time numba spent compiling kernels during the episode (part of
+``wall_s``; a process's first episodes on a machine with no kernel cache), ``compile_method_s`` the
+part of it inside ``agent.step`` (so inside the method's stages of ``stage_ms``); the summary takes
+both out of its per-episode and per-step figures and reports them apart.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from aecnav_cli.bench.compile_clock import compile_seconds
 from aecnav_cli.kinds import Action, EpisodeSpec, Observation
 
 STAGES = ("sensing", "perception", "evidence", "mapping", "planning", "scheduling")
@@ -68,6 +74,20 @@ def stage_stats(samples_ms: list[float]) -> dict[str, float]:
         "sum": round(float(arr.sum()), 4),
         "n": int(arr.size),
     }
+
+
+def select_episodes(specs: list[EpisodeSpec], n: int | None, spread_houses: bool = False) -> list[EpisodeSpec]:
+    """The episodes a run takes from the world's set: the first ``n`` (all when None), or with
+    ``spread_houses`` the first ``n`` of a round-robin over the houses (scene ids in order of first
+    appearance; each house's episodes in the set's order). Either order is fixed, so raising ``n``
+    extends a run."""
+    if spread_houses:
+        by_house: dict[str, list[EpisodeSpec]] = {}
+        for s in specs:
+            by_house.setdefault(str(s.scene_id), []).append(s)
+        queues = list(by_house.values())
+        specs = [q[i] for i in range(max((len(q) for q in queues), default=0)) for q in queues if i < len(q)]
+    return list(specs[:n]) if n is not None else list(specs)
 
 
 def _seed_globals(seed: int) -> None:
@@ -163,11 +183,9 @@ class EpisodeRunner:
     # -- episodes ---------------------------------------------------------------------------
 
     def episodes(self) -> list[EpisodeSpec]:
-        """The first ``run.episodes`` of the world's episode set (all when it is null)."""
+        """The run's episodes of the world's set (:func:`select_episodes` by ``run.episodes`` and ``run.spread_houses``)."""
         if self._episodes is None:
-            specs = list(self.world.episodes())
-            n = self.cfg.run.episodes
-            self._episodes = specs[:n] if n is not None else specs
+            self._episodes = select_episodes(list(self.world.episodes()), self.cfg.run.episodes, self.cfg.run.spread_houses)
             ids = [s.episode_id for s in self._episodes]
             if len(set(ids)) != len(ids):
                 from collections import Counter
@@ -192,7 +210,7 @@ class EpisodeRunner:
             "episode_id": spec.episode_id, "scene_id": spec.scene_id,
             "object_category": spec.object_category, "seed": seed,
         }
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), compile_seconds()
         try:
             result.update(self._run(spec, seed, record_frames, recording_dir))
             result["error"] = None
@@ -203,6 +221,7 @@ class EpisodeRunner:
                 error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc(),
             )
         result["wall_s"] = round(time.perf_counter() - t0, 4)
+        result["compile_s"] = round(compile_seconds() - c0, 4)  # inside wall_s; the summary reports it apart
         return result
 
     def _run(self, spec: EpisodeSpec, seed: int, record_frames: Path | None, recording_dir: Path | None) -> dict[str, Any]:
@@ -254,6 +273,7 @@ class EpisodeRunner:
             "committed": loop["committed"],
             "last_reason": reason or None,
             "stage_ms": stage_ms,
+            "compile_method_s": round(loop["compile_method_s"], 4),  # inside the method's stages of stage_ms
             "gate_calls": int(getattr(gate, "calls", 0)) - gate0[0],
             "gate_skips": int(getattr(gate, "skips", 0)) - gate0[1],
             "failure_cause": failure_cause(
@@ -271,13 +291,15 @@ class EpisodeRunner:
         goals_xy = world.goal_positions() if steplog is not None and hasattr(world, "goal_positions") else None
         min_px = max(1, int(MIN_TARGET_FRACTION * obs.depth_m.shape[0] * obs.depth_m.shape[1]))
         out: dict[str, Any] = {"steps": 0, "stopped": False, "saw_target": False, "first_seen_step": None,
-                               "committed": False, "positions": []}
+                               "committed": False, "positions": [], "compile_method_s": 0.0}
         while out["steps"] < max_steps:
             step = out["steps"]
             if not out["saw_target"] and _goal_pixels(obs, spec.object_category) >= min_px:
                 out["saw_target"], out["first_seen_step"] = True, step
             out["positions"].append(obs.position_xy)
+            c0 = compile_seconds()
             action = agent.step(obs)
+            out["compile_method_s"] += compile_seconds() - c0
             if frames is not None:
                 frames.add(obs, self._tap.last_scene_score)
             if steplog is not None:

@@ -47,6 +47,9 @@ def summarize_records(records: list[dict]) -> dict[str, Any]:
     that finished. Per stage: ``median_ms`` and ``p95_ms`` are the medians over episodes of each
     episode's median and 95th percentile (the typical episode), ``mean_ms`` the exact mean per step.
     ``ms_per_step`` is the method's decision time per step (every stage but sensing), the paper's s/step.
+    ``compile_s``: the seconds numba spent compiling kernels in these episodes (a first run on a
+    machine, before the kernel cache exists); ``s_per_episode`` and ``ms_per_step`` leave it out, the
+    per-stage figures do not (their medians hardly move: it falls in a few steps).
     ``first_sighting_*`` and ``never_sighted``: see :func:`first_sighting`. ``n_houses``: distinct scene ids
     (episodes of one house are not independent: the unit of the house-clustered intervals).
     """
@@ -69,6 +72,11 @@ def summarize_records(records: list[dict]) -> dict[str, Any]:
             "ms_per_step": total / total_steps if total_steps else None,
         }
     method_ms = [v["ms_per_step"] for k, v in stages.items() if k != "sensing" and v["ms_per_step"] is not None]
+    compile_s = sum(float(r.get("compile_s") or 0.0) for r in ok)
+    compile_method_ms = 1e3 * sum(float(r.get("compile_method_s") or 0.0) for r in ok)
+    ms_per_step = sum(method_ms) if method_ms else None
+    if ms_per_step is not None and total_steps:
+        ms_per_step = max(0.0, ms_per_step - compile_method_ms / total_steps)
     calls = sum(int(r.get("gate_calls") or 0) for r in ok)
     skips = sum(int(r.get("gate_skips") or 0) for r in ok)
     causes = Counter(r.get("failure_cause") or "unknown" for r in recs if not r.get("success"))
@@ -90,9 +98,11 @@ def summarize_records(records: list[dict]) -> dict[str, Any]:
         "dtg_m": _mean([r.get("distance_to_goal") for r in ok]),
         "mean_steps": _mean([r.get("steps") for r in ok]),
         "mean_path_length_m": _mean([r.get("path_length") for r in ok]),
-        "s_per_episode": _mean([r.get("wall_s") for r in ok]),
+        "s_per_episode": _mean([None if r.get("wall_s") is None else float(r["wall_s"]) - float(r.get("compile_s") or 0.0)
+                                for r in ok]),
+        "compile_s": compile_s,
         **first_sighting(recs),
-        "ms_per_step": sum(method_ms) if method_ms else None,
+        "ms_per_step": ms_per_step,
         "stages": stages,
         "gate_calls": calls,
         "gate_skips": skips,
