@@ -28,8 +28,11 @@ from aecnav_cli.kinds import (
 
 @dataclass
 class CheckReport:
+    """What passed, what failed, and warnings: behaviour that keeps the contract but looks wrong."""
+
     passed: list[str] = field(default_factory=list)
     failed: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
 
     def run(self, what: str, fn: Callable[[], Any]) -> Any:
         try:
@@ -175,6 +178,105 @@ def check_detector(detector: Detector, report: CheckReport, frames: int = FRAMES
         detector.reset("sofa", [], 1), check_detections(detector.detect(obs[-1], Features(scene_score=0.0)), obs[-1])))
 
 
+GOAL_FRAMES = 6
+"""Frames of the embedded world, each showing its episode's goal, that a detector is run on."""
+MIN_GOAL_FRACTION = 0.01
+"""A frame shows the goal when ground truth puts at least this share of its pixels on a goal instance."""
+
+
+def goal_fraction(obs: Observation, goal: str) -> float:
+    """The share of ``obs``'s pixels that ground truth puts on an instance of category ``goal``."""
+    if obs.truth is None:
+        return 0.0
+    key = goal.strip().lower().replace("_", " ")
+    ids = [i for i, c in obs.truth.categories.items() if str(c).strip().lower().replace("_", " ") == key]
+    return float(np.isin(obs.truth.instance_ids, ids).mean()) if ids else 0.0
+
+
+def goal_frames(registry: Any, n: int = GOAL_FRAMES, width: int = 160, height: int = 120) -> list[tuple[str, Observation]]:
+    """``(goal, observation)`` pairs from the embedded ``procedural`` world, each frame taken from a
+    view point of its episode's goal, facing it, and kept only when ground truth shows the goal on at
+    least MIN_GOAL_FRACTION of the pixels; one per episode, episodes spread over the houses."""
+    from aecnav_cli.bench.runner import select_episodes
+    from aecnav_cli.config import _validate
+
+    spec = registry.get("sim", "procedural")
+    world = spec.resolve()(_validate(spec.settings, {"width": width, "height": height}, "sim"))
+    out: list[tuple[str, Observation]] = []
+    try:
+        for ep in select_episodes(world.episodes(), 4 * n, spread_houses=True):
+            if len(out) >= n:
+                break
+            first = world.reset(ep, seed=0)
+            house_from_ep = np.linalg.inv(np.asarray(first.truth.extra["episode_from_house"], np.float64))
+            vps = np.c_[world.view_points(), np.zeros(len(world.view_points())), np.ones(len(world.view_points()))]
+            goals = world.goal_positions()
+            for vp in (vps @ house_from_ep.T)[:3]:
+                g = (np.c_[goals[:, :2], np.zeros(len(goals)), np.ones(len(goals))] @ house_from_ep.T)[:, :2]
+                nearest = g[int(np.argmin(np.linalg.norm(g - vp[:2], axis=1)))]
+                yaw = float(np.arctan2(nearest[1] - vp[1], nearest[0] - vp[0]))
+                obs = world.set_agent_pose(float(vp[0]), float(vp[1]), yaw)
+                if goal_fraction(obs, ep.object_category) >= MIN_GOAL_FRACTION:
+                    out.append((ep.object_category, obs))
+                    break
+    finally:
+        world.close()
+    return out
+
+
+def check_detector_on_goals(detector: Detector, report: CheckReport, registry: Any, frames: int = GOAL_FRAMES) -> None:
+    """Run ``detector`` on frames whose ground truth shows the goal; warn when it returns nothing on
+    half of them or more (a real detector misses now and then: fewer misses are listed, not warned).
+
+    The synthetic frames of :func:`check_detector` contain no object, so a detector that never
+    detects anything would pass them; these frames are where it must find something."""
+    try:
+        key = (frames, id(_world_registry(registry)))
+        if key not in _GOAL_FRAMES_CACHE:  # the same frames serve every check of the process
+            _GOAL_FRAMES_CACHE[key] = goal_frames(_world_registry(registry), frames)
+        shots = _GOAL_FRAMES_CACHE[key]
+    except Exception as exc:  # the embedded world, not the detector, is at fault: say so, fail nothing
+        report.warnings.append(f"skipped the frames that show a goal: the embedded world failed ({type(exc).__name__}: {exc})")
+        return
+    if not shots:
+        report.warnings.append("skipped the frames that show a goal: the embedded world gave none")
+        return
+    empty: list[str] = []
+
+    def detect_all() -> None:
+        for i, (goal, obs) in enumerate(shots):
+            detector.reset(goal, [], i)
+            dets = detector.detect(obs, Features(scene_score=0.0))
+            check_detections(dets, obs)
+            if not any(d.mask.any() for d in dets):
+                empty.append(goal)
+
+    done = report.run(f"detect() returns valid Detections on {len(shots)} frames whose ground truth shows the goal "
+                      f"({', '.join(sorted({g for g, _ in shots}))})", lambda: (detect_all(), True)[1])
+    if done and empty and 2 * len(empty) < len(shots):  # a detector misses now and then; say which
+        report.passed.append(f"detect() found something on {len(shots) - len(empty)} of {len(shots)} of them "
+                             f"(nothing on: {', '.join(empty)})")
+    elif done and empty:
+        report.warnings.append(
+            f"detect() returned nothing on {len(empty)} of {len(shots)} frames in which ground truth shows the goal on at "
+            f"least {MIN_GOAL_FRACTION:.0%} of the pixels ({', '.join(empty)}): a detector that finds nothing passes every "
+            "other check, so make sure it detects these objects (prompts, thresholds, image size)")
+
+
+_GOAL_FRAMES_CACHE: dict[tuple[int, int], list[tuple[str, Observation]]] = {}
+
+
+def _world_registry(registry: Any) -> Any:
+    """``registry`` when it holds the embedded world (a test's registry may hold only its fakes), else the process's."""
+    try:
+        registry.get("sim", "procedural")
+        return registry
+    except Exception:
+        from aecnav_cli.plugins import get_registry
+
+        return get_registry()
+
+
 def check_backend(kind: str, name: str, settings: dict[str, Any] | None = None, registry=None) -> CheckReport:
     """Check registration and the runtime contract of one backend; returns what passed and failed."""
     from aecnav_cli.config import _validate
@@ -204,6 +306,8 @@ def check_backend(kind: str, name: str, settings: dict[str, Any] | None = None, 
         return report
     try:
         {"encoder": check_encoder, "detector": check_detector}.get(kind, check_world)(backend, report)
+        if kind == "detector":
+            check_detector_on_goals(backend, report, registry)
     finally:
         backend.close()
     return report

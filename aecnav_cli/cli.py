@@ -199,6 +199,8 @@ def check(
     report = check_backend(kind, name, settings)
     for line in report.passed:
         console.print(f"[green]ok[/green]   {escape(line)}", highlight=False)
+    for line in report.warnings:
+        console.print(f"[yellow]WARN[/yellow] {escape(line)}", highlight=False)
     for line in report.failed:
         console.print(f"[red]FAIL[/red] {escape(line)}", highlight=False)
     if report.failed:
