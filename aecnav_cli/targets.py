@@ -98,20 +98,28 @@ def resolve_target(name: str, categories: Iterable[str]) -> str:
         alias = SYNONYMS.get(form)
         if alias is not None and alias in by_key:
             return by_key[alias]
-    close = difflib.get_close_matches(key, list(by_key), n=1, cutoff=0.6)
-    if not close:
-        close = [f for f in by_key if any(part and part in f.split("_") for part in key.split("_"))][:1]
+    close = [c for c in difflib.get_close_matches(key, list(by_key), n=3, cutoff=0.6) if _every_word_close(key, c)][:1]
+    if not close and "_" not in key:  # one word of a longer name: "machine" -> "coffee machine"
+        close = [f for f in by_key if key in f.split("_")][:1]
     hint = f"; did you mean {by_key[close[0]].replace('_', ' ')!r}?" if close else ""
     return _raise_unknown(name, cats, hint)
 
 
+def _every_word_close(key: str, candidate: str) -> bool:
+    """Whether every word of ``key`` is close to a word of ``candidate``: "cofee_machine" is close to
+    "coffee_machine", "washing_machine" is not (one shared word does not make a misspelling)."""
+    words = candidate.split("_")
+    return all(difflib.SequenceMatcher(None, w, cw).ratio() >= 0.7 for w in key.split("_") for cw in
+               [max(words, key=lambda cw, w=w: difflib.SequenceMatcher(None, w, cw).ratio())])
+
+
 def _raise_unknown(name: str, cats: list[str], hint: str) -> str:
     listing = ", ".join(c.replace("_", " ") for c in sorted(cats))
-    if len(listing) > 300:
-        listing = listing[:300] + ", ..."
+    if len(listing) > 400:
+        listing = listing[:400] + ", ..."
     if hint:
         raise ConfigError(f"no category of this world matches the target {_shown(name)}{hint}")
-    raise ConfigError(f"no category of this world matches the target {_shown(name)}; the categories are: {listing}")
+    raise ConfigError(f"{_shown(name)} is not in this world: no category matches it; the categories are: {listing}")
 
 
 def target_names(name: str) -> list[str]:

@@ -58,3 +58,25 @@ def test_huge_target_is_cut_in_the_message():
     with pytest.raises(ConfigError) as err:
         resolve_target("x" * 10_000, CATS)
     assert len(str(err.value)) < 500
+
+
+def test_a_name_sharing_one_word_with_a_category_is_not_in_this_world():
+    with pytest.raises(ConfigError) as err:
+        resolve_target("washing machine", CATS)
+    assert "did you mean" not in str(err.value) and "'washing machine' is not in this world" in str(err.value)
+    with pytest.raises(ConfigError, match="did you mean 'coffee machine'"):
+        resolve_target("machine", CATS)  # a word of the name alone still points at it
+
+
+def test_the_procedural_world_lists_every_category_a_target_may_name():
+    pytest.importorskip("aecnav_plugins.sims.procedural.settings")
+    from aecnav_plugins.sims.procedural.settings import ProceduralSettings
+
+    from aecnav_cli.targets import resolve_world_target
+
+    settings = ProceduralSettings()
+    with pytest.raises(ConfigError) as err:
+        resolve_world_target("xyzzy", settings)
+    for runs_too in ("refrigerator", "counter", "microwave"):
+        assert runs_too in str(err.value)
+        assert resolve_world_target(runs_too, settings) == runs_too

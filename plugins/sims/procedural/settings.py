@@ -90,6 +90,13 @@ class ProceduralSettings(BaseModel):
         "(blocked moves, undone turns) are served from it unchanged; 0 turns it off"
     )
 
+    def target_categories(self) -> tuple[str, ...]:
+        """Every category a target may name (``aecnav_cli.targets``' convention): all the object
+        categories the houses hold, not only the default goal set."""
+        from aecnav_plugins.sims.procedural.objects import CATEGORIES  # numpy only
+
+        return tuple(CATEGORIES)
+
     @model_validator(mode="after")
     def _check(self) -> "ProceduralSettings":
         if self.min_rooms > self.max_rooms:
