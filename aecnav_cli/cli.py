@@ -223,7 +223,7 @@ def run(
     target: Optional[str] = typer.Option(None, "--target", help="what to find, in plain words ('coffee machine'): only episodes of that category"),
     retry_errors: bool = typer.Option(False, "--retry-errors", help="with --resume: also rerun the episodes that ended in an error (timeout, crash, exception)"),
     trust_remote_code: bool = TrustOption,
-    view: Optional[str] = typer.Option(None, "--view", help="stream every episode live to a viewer: 'rerun' (pip install 'aecnav[viz]')"),
+    view: Optional[str] = typer.Option(None, "--view", help="stream every episode live to a viewer: 'rerun' (pip install 'aecnav\\[viz]')"),
     rrd: Optional[Path] = typer.Option(None, "--rrd", help="save every episode as a rerun recording: FILE.rrd (one episode) or a folder"),
 ) -> None:
     """Run the configured episodes and print SR, SPL, soft SPL, DTG, steps, latency per stage, failure causes.
