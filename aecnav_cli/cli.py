@@ -104,6 +104,12 @@ def plugins(
     if as_json:
         sys.stdout.write(json.dumps(rows, indent=2) + "\n")
         return
+    if console.width < WIDE_TABLE_COLUMNS:  # a seven-column table wraps every cell: one block per backend instead
+        for line in plugin_lines(rows, console.width):
+            console.print(escape(line), highlight=False, soft_wrap=True)
+        if options:
+            _print_options(rows)
+        return
     table = Table(title="AECNav backends")
     for col in ("kind", "name", "distribution", "version", "status", "ready", "description"):
         table.add_column(col, overflow="fold")
@@ -115,15 +121,27 @@ def plugins(
         table.add_row(*(escape(c) for c in cells), style=style)  # "[radio]" is text, not rich markup
     console.print(table)
     if options:
-        for row in rows:
-            if "options" not in row:
-                continue
-            sub = Table(title=f"{row['kind']} {row['name']}: settings")
-            for col in ("field", "type", "default", "description"):
-                sub.add_column(col, overflow="fold")
-            for name, opt in row["options"].items():
-                sub.add_row(*(escape(c) for c in (name, opt["type"], json.dumps(opt["default"]), opt["description"] or "")))
-            console.print(sub)
+        _print_options(rows)
+
+
+def _print_options(rows: list[dict]) -> None:
+    """Each backend's settings: a table per backend, or a block per field in a narrow terminal."""
+    for row in rows:
+        if "options" not in row:
+            continue
+        if console.width < WIDE_TABLE_COLUMNS:
+            for line in option_lines(row, console.width):
+                console.print(escape(line), highlight=False, soft_wrap=True)
+            continue
+        sub = Table(title=f"{row['kind']} {row['name']}: settings")
+        for col in ("field", "type", "default", "description"):
+            sub.add_column(col, overflow="fold")
+        for name, opt in row["options"].items():
+            sub.add_row(*(escape(c) for c in (name, opt["type"], json.dumps(opt["default"]), opt["description"] or "")))
+        console.print(sub)
+
+
+from aecnav_cli.plugin_listing import WIDE_TABLE_COLUMNS, option_lines, plugin_lines  # noqa: E402
 
 
 def _type_name(annotation, metadata=()) -> str:
