@@ -150,7 +150,7 @@ def _drive(cfg, out_dir: Path, goal: str, panel: bool) -> int:
             result = runner.run(spec, recording_dir=recordings)
         finally:
             if live is not None:
-                live.stop()
+                stop_live(live)
     except KeyboardInterrupt:
         stopped = _stop(world)
         console.print(f"interrupted: robot {'stopped' if stopped else 'stop sent (no confirmation: the bridge stops on the link drop)'}")
@@ -184,6 +184,14 @@ def _drive(cfg, out_dir: Path, goal: str, panel: bool) -> int:
     console.print(link, highlight=False)
     console.print(f"run: {out_dir}/episodes.jsonl" + (f", replay: aecnav replay {recordings}/{spec.episode_id}" if recordings else ""))
     return 0 if at_target else 1
+
+
+def stop_live(live) -> None:
+    """Stop the live panel and end its last line: rich ends it only on a terminal, so piped output
+    would glue the next line to the panel's last ("bridge IDLE/WP_REACHEDstopped at the target")."""
+    live.stop()
+    if not live.console.is_terminal:
+        live.console.line()
 
 
 def _stop(world) -> bool:
@@ -244,7 +252,8 @@ def bridge(
 
     def ready(bound: int) -> None:
         scheme = "wss" if ssl else "ws"
-        what = f"emulated go2 (seed {seed}, goal {robot.goal})" if emulate else "go2"
+        what = (f"emulated go2 (seed {seed}; the client's target chooses the episode, {robot.goal!r} until one asks)"
+                if emulate else "go2")
         print(f"bridge ready: {scheme}://{host}:{bound} serving {what}", flush=True)
 
     async def main() -> None:

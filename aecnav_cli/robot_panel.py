@@ -92,11 +92,12 @@ def render(agent: Any, action: Any, stages: dict[str, float], link: Any, target:
                          str(c["n_obs"]), "[green]committed[/green]" if c.get("committed") else "")
     goal = Text(f"goal {_fmt_xy(snap.get('goal_xy'))}   frontier {_fmt_xy(snap.get('frontier_target_xy'))}   "
                 f"gate {'open' if snap.get('gate_open') else 'shut'}  detections {snap.get('detections', 0)}")
-    lat = Table(title="decision latency (ms)" + ("" if motion_ms is None else f"; the robot moved {motion_ms:.0f} ms before it"))
+    lat = Table(title="decision latency (ms)")
     for k in (*TABLE_VII, "total"):
         lat.add_column(k, justify="right")
     lat.add_row(*[f"{stages[k]:.0f}" for k in TABLE_VII], f"{sum(stages.values()):.0f}")
-    return Group(head, clusters, goal, lat, Text(link_line(link)))
+    moved = [] if motion_ms is None else [Text(f"the robot's last move took {motion_ms:.0f} ms (not counted above)")]
+    return Group(head, clusters, goal, lat, *moved, Text(link_line(link)))
 
 
 def link_line(link: Any) -> str:

@@ -259,8 +259,9 @@ class EpisodeRunner:
         success = bool(metrics.get("success", False))
         return {
             "success": success,
-            "spl": float(metrics.get("spl", 0.0)),
-            "soft_spl": float(metrics.get("soft_spl", 0.0)),
+            # a world without geodesic distances (a real robot) reports no SPL: unknown, not 0
+            "spl": _maybe_float(metrics.get("spl")),
+            "soft_spl": _maybe_float(metrics.get("soft_spl")),
             "distance_to_goal": _maybe_float(metrics.get("distance_to_goal")),
             "steps": loop["steps"],
             "path_length": _maybe_float(metrics.get("path_length")),

@@ -23,6 +23,14 @@ def _median(values: list[float]) -> float | None:
     return float(statistics.median(values)) if values else None
 
 
+def _path_score(record: dict, key: str) -> float | None:
+    """SPL or soft SPL of one episode: an error scores 0, a world that reports none (a real robot) is unknown."""
+    if record.get("error"):
+        return 0.0
+    value = record.get(key)
+    return None if value is None else float(value)
+
+
 def first_sighting(records: list[dict]) -> dict[str, float | None]:
     """Steps to the first sighting of the goal (the world's ``first_sighting_step``) over finished episodes.
 
@@ -43,7 +51,7 @@ def summarize_records(records: list[dict]) -> dict[str, Any]:
     """The summary of a list of EpisodeResults (order-independent).
 
     Success metrics (``sr``, ``spl``, ``soft_spl``) are over all episodes, an error counting as a
-    failure; ``dtg_m``, ``mean_steps``, ``mean_path_length_m``, ``s_per_episode`` over the episodes
+    failure (``spl`` and ``soft_spl`` skip the episodes whose world reports none, and are None when none does); ``dtg_m``, ``mean_steps``, ``mean_path_length_m``, ``s_per_episode`` over the episodes
     that finished. Per stage: ``median_ms`` and ``p95_ms`` are the medians over episodes of each
     episode's median and 95th percentile (the typical episode), ``mean_ms`` the exact mean per step.
     ``ms_per_step`` is the method's decision time per step (every stage but sensing), the paper's s/step.
@@ -93,8 +101,8 @@ def summarize_records(records: list[dict]) -> dict[str, Any]:
         "n_errors": n - len(ok),
         "n_houses": len({str(r.get("scene_id")) for r in recs}),
         "sr": _mean([float(bool(r.get("success"))) for r in recs]),
-        "spl": _mean([float(r.get("spl") or 0.0) for r in recs]),
-        "soft_spl": _mean([float(r.get("soft_spl") or 0.0) for r in recs]),
+        "spl": _mean([_path_score(r, "spl") for r in recs]),
+        "soft_spl": _mean([_path_score(r, "soft_spl") for r in recs]),
         "dtg_m": _mean([r.get("distance_to_goal") for r in ok]),
         "mean_steps": _mean([r.get("steps") for r in ok]),
         "mean_path_length_m": _mean([r.get("path_length") for r in ok]),

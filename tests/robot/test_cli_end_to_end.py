@@ -70,6 +70,8 @@ def test_go2_finds_the_target_and_a_wrong_token_is_one_line(bridge, tmp_path):
     (result,) = [json.loads(l) for l in (out / "episodes.jsonl").read_text().splitlines()]
     assert result["stopped_at_target"] and result["success"] and result["success_source"] == "emulator_truth"
     assert result["distance_to_goal"] < 0.1 and result["object_category"] == "trash_can"
+    assert result["spl"] is None and result["soft_spl"] is None  # no geodesic distance on a robot: unknown, not 0
+    assert 0 <= result["collisions"] <= result["steps"]  # moves that hit something, not the emulator's 20 ms ticks
     assert set(result["stage_ms"]) >= {"sensing", "perception", "mapping", "planning", "scheduling"}
     config = (out / "config.yaml").read_text()
     assert "AECNAV_ROBOT_TOKEN" in config and TOKEN not in config  # the secret never lands in the run folder
@@ -87,6 +89,7 @@ def test_the_bridge_command_serves_on_loopback_and_stops_the_robot_on_sigterm():
         line = proc.stdout.readline()
         m = re.search(r"ws://127\.0\.0\.1:(\d+)", line)
         assert m, f"bridge did not start: {line!r}"
+        assert "the client's target chooses the episode" in line  # not a bare "goal <first episode's>"
         s = RawSession(f"ws://127.0.0.1:{m.group(1)}", "cli")
         assert s.bridge_hello["emulated"] and s.alive()
         s.close()

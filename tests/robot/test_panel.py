@@ -66,3 +66,29 @@ def test_sensing_is_the_frame_wait_not_the_robots_motion():
     world.act_ms.append((350.0, 12.5))  # the world's last act: 350 ms of motion, then 12.5 ms to the next frame
     agent.step(object())
     assert agent.decision_ms[1]["sensing"] == 12.5
+
+
+def test_the_latency_title_says_the_robots_move_is_not_counted():
+    agent = _Agent()
+    agent.step(None)
+    console = Console(record=True, width=160)
+    console.print(render(agent, Action.MOVE_FORWARD, split_ms(agent.timer.last, 40.0), None, "chair", motion_ms=1099.0))
+    text = console.export_text()
+    assert "decision latency (ms)" in text and "the robot's last move took 1099 ms (not counted above)" in text
+
+
+def test_a_piped_panel_ends_its_last_line_before_the_next_print():
+    import io
+
+    from rich.live import Live
+    from rich.text import Text
+
+    from aecnav_cli.robot_cli import stop_live
+
+    buf = io.StringIO()
+    console = Console(file=buf, force_terminal=False, width=120)
+    live = Live(Text("link: up  bridge IDLE/WP_REACHED"), console=console, auto_refresh=False)
+    live.start()
+    stop_live(live)
+    console.print("stopped at the target")
+    assert "bridge IDLE/WP_REACHED\nstopped at the target" in buf.getvalue()

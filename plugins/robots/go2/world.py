@@ -52,6 +52,7 @@ class Go2World(Robot):
         self._path = 0.0
         self._last_xy: np.ndarray | None = None
         self._truth_info: dict[str, Any] | None = None
+        self._collided_moves = 0
         self.act_ms: list[tuple[float, float]] = []
         """Per ``act``: (ms the robot took to execute the action, ms from its end to the next frame, decoded)."""
 
@@ -80,6 +81,7 @@ class Go2World(Robot):
         self.connect()
         self._arm()
         self._stopped, self._steps, self._path, self._last_xy = False, 0, 0.0, None
+        self._collided_moves = 0
         frame = self._fresh_frame(time.time_ns())
         x, y, yaw = frame.pose.x, frame.pose.y, frame.pose.yaw
         self._ep_from_odom = np.linalg.inv(planar_pose(x, y, 0.0, yaw))
@@ -87,6 +89,19 @@ class Go2World(Robot):
         return self._observe(frame)
 
     def act(self, command: Command) -> Observation:
+        before = self._blocked_physics_steps()
+        obs = self._act(command)
+        after = self._blocked_physics_steps()
+        if before is not None and after is not None and after > before:
+            self._collided_moves += 1  # the emulator counts blocked 20 ms physics steps; a result counts moves
+        return obs
+
+    def _blocked_physics_steps(self) -> int | None:
+        """The emulator's running count of blocked physics steps (ground truth; None on real hardware)."""
+        value = (self._truth_info or {}).get("collisions")
+        return None if value is None else int(value)
+
+    def _act(self, command: Command) -> Observation:
         if self.client is None:
             raise RuntimeError("act() before reset(): start an episode first")
         if self._stopped:
@@ -126,7 +141,7 @@ class Go2World(Robot):
         if info is not None and info.get("distance_to_goal_m") is not None:  # the emulator's ground truth
             d = float(info["distance_to_goal_m"])
             out.update(distance_to_goal=d, success=bool(self._stopped and d < float(info["success_distance_m"])),
-                       collisions=info.get("collisions"))
+                       collisions=self._collided_moves)  # moves that hit something, as a simulator counts them
         return out
 
     def close(self) -> None:
