@@ -197,7 +197,7 @@ def goal_frames(registry: Any, n: int = GOAL_FRAMES, width: int = 160, height: i
     """``(goal, observation)`` pairs from the embedded ``procedural`` world, each frame taken from a
     view point of its episode's goal, facing it, and kept only when ground truth shows the goal on at
     least MIN_GOAL_FRACTION of the pixels; one per episode, episodes spread over the houses."""
-    from aecnav_cli.bench.runner import select_episodes
+    from aecnav_cli.episode.runner import select_episodes
     from aecnav_cli.config import _validate
 
     spec = registry.get("sim", "procedural")
@@ -272,7 +272,7 @@ def _world_registry(registry: Any) -> Any:
         registry.get("sim", "procedural")
         return registry
     except Exception:
-        from aecnav_cli.plugins import get_registry
+        from aecnav_cli.registry import get_registry
 
         return get_registry()
 
@@ -280,7 +280,7 @@ def _world_registry(registry: Any) -> Any:
 def check_backend(kind: str, name: str, settings: dict[str, Any] | None = None, registry=None) -> CheckReport:
     """Check registration and the runtime contract of one backend; returns what passed and failed."""
     from aecnav_cli.config import _validate
-    from aecnav_cli.plugins import get_registry
+    from aecnav_cli.registry import get_registry
 
     report = CheckReport()
     registry = registry or get_registry()

@@ -57,7 +57,7 @@ def lru_hit_rate(keys: dict[str, list], capacity: int) -> float:
 
 def run_variant(config: str, overrides: list[str], episodes: int, cache_mb: float) -> dict:
     """Run the episodes; returns {"keys": {episode_id: [key, ...]}, "hits", "misses", "render_s"}."""
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.episode.runner import EpisodeRunner
     from aecnav_cli.config import load_config
 
     cfg = load_config(config, [f"run.episodes={episodes}", f"sim.frame_cache_mb={cache_mb}", *overrides])

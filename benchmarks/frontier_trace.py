@@ -90,7 +90,7 @@ def main() -> None:
     args = ap.parse_args()
     width, height = (int(v) for v in args.size.lower().split("x"))
     cfg = load_config(args.config, [f"run.episodes={args.episodes}", f"sim.width={width}", f"sim.height={height}", *args.sets])
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.episode.runner import EpisodeRunner
 
     rows: list[np.ndarray] = []
     houses: list[str] = []

@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from aecnav_cli.bench.ablate import _overrides, expand, load_grid
     from aecnav_cli.bench.gridrun import group_key
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.episode.runner import EpisodeRunner
     from aecnav_cli.config import apply_overrides, load_config
     from aecnav_plugins.sims.procedural import world as W
 

@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import numpy as np
 
-    from aecnav_cli.bench.runner import EpisodeRunner, episode_seed
+    from aecnav_cli.episode.runner import EpisodeRunner, episode_seed
     from aecnav_cli.config import load_config
     from aecnav_cli.kinds import Action
     from aecnav_cli.viz.recorder import EpisodeRecorder
@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
             rec = RerunSink(RerunTarget(rrd=args.rrd), spec.episode_id, rec)
         frames = None
         if args.frames:
-            from aecnav_cli.bench.framefile import FrameFileWriter
+            from aecnav_cli.episode.framefile import FrameFileWriter
 
             frames = FrameFileWriter(out / "frames.npz")
         samples["before"] = rss_mb()

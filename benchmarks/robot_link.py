@@ -98,9 +98,9 @@ def link_part(robot, seconds: float) -> dict:
 
 
 def decision_part(robot, decisions: int) -> dict:
-    from aecnav_cli.bench.runner import EpisodeRunner, _default_agent_factory
+    from aecnav_cli.episode.runner import EpisodeRunner, _default_agent_factory
     from aecnav_cli.config import build_config
-    from aecnav_cli.robot_panel import PanelAgent
+    from aecnav_cli.commands.robot_panel import PanelAgent
 
     b = BridgeThread(robot, token=TOKEN, frame_hz=15.0).start()
     os.environ["AECNAV_ROBOT_TOKEN"] = TOKEN

@@ -87,7 +87,7 @@ def _room_prior_explorer(nav, world):
 
 def _run_chunk(task: tuple) -> list[dict]:
     config, overrides, source, ids = task
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.episode.runner import EpisodeRunner
 
     cfg = load_config(config, overrides)
     with EpisodeRunner(cfg) as runner:
@@ -135,7 +135,7 @@ def main() -> None:
     chosen = _parse_variants(args.variants)
     base = [f"run.episodes={args.episodes}", f"sim.width={width}", f"sim.height={height}", *args.sets]
     cfg = load_config(args.config, base)
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.episode.runner import EpisodeRunner
 
     with EpisodeRunner(cfg) as runner:
         ids = [e.episode_id for e in runner.episodes()]

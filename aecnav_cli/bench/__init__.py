@@ -1,8 +1,9 @@
-"""Episodes, metrics, executors, ablation grids and reports.
+"""Benchmarks: runs of many episodes, metrics, executors, ablation grids and reports.
 
 The public entry points (imported lazily, so ``import aecnav_cli.bench`` stays cheap):
 ``run_benchmark``, ``format_summary_table`` (benchmark), ``summarize`` (summary),
-``run_ablation`` (ablate), ``write_report`` (report), ``EpisodeRunner`` (runner).
+``run_ablation`` (ablate), ``write_report`` (report). One episode is the episode room's
+(:mod:`aecnav_cli.episode.runner`).
 """
 
 from __future__ import annotations
@@ -15,7 +16,6 @@ _PUBLIC = {
     "summarize": "summary", "write_summary": "summary",
     "run_ablation": "ablate", "load_grid": "ablate",
     "write_report": "report",
-    "EpisodeRunner": "runner", "episode_seed": "runner",
 }
 __all__ = sorted(_PUBLIC)
 

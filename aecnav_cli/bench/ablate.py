@@ -56,7 +56,7 @@ from aecnav_cli.bench.gridrun import group_key, run_group
 from aecnav_cli.bench.stats import INTERVAL_NOTE, clustered_bootstrap
 from aecnav_cli.bench.summary import summarize_records
 from aecnav_cli.errors import AecnavError
-from aecnav_cli.safeyaml import read_yaml_file
+from aecnav_cli.files.safeyaml import read_yaml_file
 
 MANIFEST = "ablation.json"
 MIN_HOUSES = 5

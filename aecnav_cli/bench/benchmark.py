@@ -14,7 +14,7 @@ import yaml
 from aecnav_cli.bench import results as R
 from aecnav_cli.bench.executors import LocalPool, Outputs, RunnerFactory, execute
 from aecnav_cli.bench.lock import FolderLock
-from aecnav_cli.bench.runner import EpisodeRunner, select_episodes
+from aecnav_cli.episode.runner import EpisodeRunner, select_episodes
 from aecnav_cli.bench.summary import write_summary
 from aecnav_cli.errors import AecnavError
 from aecnav_cli.kinds import EpisodeSpec
@@ -27,7 +27,7 @@ counts the episodes a resume found already finished), then once per finished epi
 def list_episodes(cfg: Any, registry: Any = None) -> list[EpisodeSpec]:
     """The run's episodes of the world's set (``runner.select_episodes``), building only the world."""
     if registry is None:
-        from aecnav_cli.plugins import get_registry
+        from aecnav_cli.registry import get_registry
 
         registry = get_registry()
     world = registry.create(cfg.world_kind, cfg.world)
@@ -87,7 +87,7 @@ def prepare_dir(cfg: Any, out_dir: Path, *, resume: bool, registry: Any = None) 
     out_dir.mkdir(parents=True, exist_ok=True)
     R.atomic_write_text(out_dir / R.CONFIG_FILE, yaml.safe_dump(cfg.to_data(), sort_keys=False))
     try:
-        from aecnav_cli.plugins import get_registry
+        from aecnav_cli.registry import get_registry
 
         versions = (registry or get_registry()).versions_used(cfg)
     except Exception as exc:  # versions are a record, not a reason to refuse a run
@@ -121,7 +121,7 @@ def run_benchmark(
     may be None to use the folder's config, else it must agree with it (``run.workers``/executor may
     differ). ``retry_errors`` (with ``resume``): also rerun the episodes recorded as errors; their new
     lines supersede the old. ``record_frames``: a ``.npz`` file (one episode) or a folder
-    (``<episode_id>.npz`` each), format in :class:`aecnav_cli.bench.runner._FrameRecorder`.
+    (``<episode_id>.npz`` each), format in :class:`aecnav_cli.episode.runner._FrameRecorder`.
     ``registry``/``runner_factory``: the plugin registry and ``factory(cfg) -> EpisodeRunner`` to use
     (tests inject fakes; the factory must be picklable for worker processes; a registry without a
     factory runs the episodes in this process, unisolated, as a registry cannot be sent to one).

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from aecnav_cli.bench.runner import EpisodeRunner
+from aecnav_cli.episode.runner import EpisodeRunner
 from aecnav_cli.bench.workers import WorkerPool, failed_result
 from aecnav_cli.errors import AecnavError, BackendUnavailable
 from aecnav_cli.kinds import EpisodeSpec

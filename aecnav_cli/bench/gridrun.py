@@ -31,7 +31,7 @@ from aecnav_cli.bench import results as R
 from aecnav_cli.bench.benchmark import check_episode_list, list_episodes, prepare_dir, wait_for_workers
 from aecnav_cli.bench.executors import LocalPool
 from aecnav_cli.bench.lock import FolderLock
-from aecnav_cli.bench.runner import EpisodeRunner
+from aecnav_cli.episode.runner import EpisodeRunner
 from aecnav_cli.bench.summary import write_summary
 from aecnav_cli.errors import AecnavError
 from aecnav_cli.kinds import EpisodeSpec
@@ -82,7 +82,7 @@ class GridRunner:
     and one at a time keeps a worker's memory that of one agent, not of one per variant)."""
 
     def __init__(self, cfgs: list[Any], cache_frames: int = GRID_CACHE_FRAMES) -> None:
-        from aecnav_cli.plugins import get_registry
+        from aecnav_cli.registry import get_registry
 
         self.cfgs = list(cfgs)
         self._registry, first = get_registry(), self.cfgs[0]

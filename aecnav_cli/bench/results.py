@@ -6,7 +6,7 @@ Layout of ``DIR``:
 - ``versions.json``: the plugin distribution and version behind each backend, and aecnav's own,
   and the confuser table in use (``confusers``: path and content hash, see :func:`confuser_record`).
 - ``episodes.jsonl``: append-only, one complete JSON line per finished episode (an EpisodeResult,
-  see :mod:`aecnav_cli.bench.runner`). Each line is appended with a single ``os.write`` on an
+  see :mod:`aecnav_cli.episode.runner`). Each line is appended with a single ``os.write`` on an
   ``O_APPEND`` descriptor and fsync'ed, so a kill -9 loses at most the episodes in flight and
   leaves at worst a torn last line, which readers ignore and ``--resume`` cuts off. An episode
   may appear more than once (``--retry-errors`` appends its new result): the later line wins.
@@ -32,7 +32,7 @@ import numpy as np
 import yaml
 
 from aecnav_cli.errors import AecnavError
-from aecnav_cli.userfiles import atomic_write_bytes, atomic_write_text  # noqa: F401 -- the results' writers
+from aecnav_cli.files.userfiles import atomic_write_bytes, atomic_write_text  # noqa: F401 -- the results' writers
 
 CONFIG_FILE, VERSIONS_FILE, EPISODES_FILE, SUMMARY_FILE = "config.yaml", "versions.json", "episodes.jsonl", "summary.json"
 EXECUTION_ONLY = ("workers", "executor", "ray_address", "out", "record", "episode_timeout_s", "startup_timeout_s")
@@ -221,7 +221,7 @@ def read_config_data(result_dir: Path) -> dict:
     path = Path(result_dir) / CONFIG_FILE
     if not path.is_file():
         raise AecnavError(f"{result_dir}: no {CONFIG_FILE}, so there is no run to resume here")
-    from aecnav_cli.safeyaml import read_yaml_file
+    from aecnav_cli.files.safeyaml import read_yaml_file
 
     data = read_yaml_file(path) or {}
     if not isinstance(data, dict):

@@ -7,7 +7,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from aecnav_cli.bench.runner import STAGES
+from aecnav_cli.episode.runner import STAGES
 from aecnav_cli.bench.results import EPISODES_FILE, SUMMARY_FILE, atomic_write_text, read_episodes, to_json
 
 # --------------------------------------------------------------------------------------------

@@ -58,7 +58,7 @@ def signal_name(exitcode: int | None) -> str:
 def failed_result(cfg: Any, spec: EpisodeSpec, cause: str, error: str, wall_s: float, **extra: Any) -> dict[str, Any]:
     """An EpisodeResult for an episode that never returned one (same keys as the runner's error results;
     plus the task's ``result_tags`` when it has them, as a grid's task names its variant)."""
-    from aecnav_cli.bench.runner import episode_seed
+    from aecnav_cli.episode.runner import episode_seed
 
     return {
         "episode_id": spec.episode_id, "scene_id": spec.scene_id, "object_category": spec.object_category,

@@ -22,7 +22,7 @@ from typing import Any, Literal
 import yaml
 
 from aecnav_cli.errors import AecnavError
-from aecnav_cli.userfiles import atomic_write_bytes
+from aecnav_cli.files.userfiles import atomic_write_bytes
 
 XAxis = Literal["auto", "ms_per_step", "s_per_episode"]
 _X_LABEL = {"ms_per_step": "decision time per step (ms, all stages but sensing)", "s_per_episode": "wall time per episode (s)"}

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from aecnav_cli.errors import AecnavError
-from aecnav_cli.userfiles import make_user_file
+from aecnav_cli.files.userfiles import make_user_file
 
 APP_ID = "aecnav"
 INSTALL = "pip install 'aecnav[viz]' (or: pip install rerun-sdk)"
@@ -242,7 +242,7 @@ class RerunRunnerFactory:
     target: RerunTarget
 
     def __call__(self, cfg: Any) -> Any:
-        from aecnav_cli.bench.runner import EpisodeRunner
+        from aecnav_cli.episode.runner import EpisodeRunner
 
         runner = EpisodeRunner(cfg)
         runner.step_sink = RerunSinkFactory(self.target)

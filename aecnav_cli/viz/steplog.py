@@ -27,7 +27,7 @@ import cv2
 import numpy as np
 
 from aecnav_cli.errors import AecnavError
-from aecnav_cli.userfiles import atomic_write_bytes
+from aecnav_cli.files.userfiles import atomic_write_bytes
 
 FORMAT = "aecnav-steplog"
 VERSION = 1

@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from aecnav_cli.errors import AecnavError
-from aecnav_cli.userfiles import make_user_file
+from aecnav_cli.files.userfiles import make_user_file
 
 GIF_SCALE = 0.5
 """GIF frames are downscaled by this factor: GIFs are 8-bit palette images, large ones are huge."""

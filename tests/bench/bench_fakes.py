@@ -194,7 +194,7 @@ def fake_registry():
     """A registry holding only the fake backends."""
     import sys
 
-    from aecnav_cli.plugins import Registry
+    from aecnav_cli.registry import Registry
 
     reg = Registry()
     reg.add_module(sys.modules[__name__], "bench-fakes")
@@ -217,6 +217,6 @@ def fake_config(**run):
 
 def make_runner(cfg):
     """The runner factory the tests give the executors (picklable: a module-level function)."""
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.episode.runner import EpisodeRunner
 
     return EpisodeRunner(cfg, registry=fake_registry(), agent_factory=FakeAgent)

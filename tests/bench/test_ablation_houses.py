@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from aecnav_cli.bench.ablate import MIN_HOUSES, house_warning
-from aecnav_cli.bench.runner import select_episodes
+from aecnav_cli.episode.runner import select_episodes
 from aecnav_cli.kinds import EpisodeSpec
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -35,7 +35,7 @@ def test_aecnav_ablate_on_four_episodes_of_one_house_warns_in_the_terminal_and_t
     """The default set's first four episodes are all in house 000 (tiny frames, 6-step budget)."""
     from typer.testing import CliRunner
 
-    from aecnav_cli.cli import app
+    from aecnav_cli.commands.cli import app
 
     grid = tmp_path / "grid.yaml"
     grid.write_text("base: full\nvariants:\n  - {name: no gate, set: {nav.gate.enabled: false}}\n")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from aecnav_cli.bench.compile_clock import compile_seconds
+from aecnav_cli.episode.compile_clock import compile_seconds
 from aecnav_cli.bench.summary import summarize_records
 
 from . import bench_fakes as F
@@ -44,7 +44,7 @@ class _CompilingAgent(F.FakeAgent):
 
 
 def test_an_episode_that_compiles_reports_it_inside_its_wall_and_method_time():
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.episode.runner import EpisodeRunner
 
     cfg = F.fake_config()
     with EpisodeRunner(cfg, registry=F.fake_registry(), agent_factory=_CompilingAgent) as runner:

@@ -15,7 +15,7 @@ CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 @pytest.mark.slow
 def test_default_config_runs_resumes_and_reports(tmp_path):
     from aecnav_cli.config import load_config
-    from aecnav_cli.plugins import get_registry
+    from aecnav_cli.registry import get_registry
 
     reg = get_registry()
     for kind, name in (("sim", "procedural"), ("encoder", "oracle"), ("detector", "oracle")):

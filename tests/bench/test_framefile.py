@@ -7,7 +7,7 @@ import tracemalloc
 
 import numpy as np
 
-from aecnav_cli.bench.framefile import FrameFileWriter
+from aecnav_cli.episode.framefile import FrameFileWriter
 from aecnav_cli.kinds import CameraIntrinsics, EpisodeSpec, Observation
 
 CAM = CameraIntrinsics.from_hfov(64, 48, 79.0)

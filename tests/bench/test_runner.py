@@ -9,13 +9,13 @@ import sys
 import numpy as np
 import pytest
 
-from aecnav_cli.bench.runner import STUCK_WINDOW_STEPS, episode_seed, failure_cause, stage_stats
+from aecnav_cli.episode.runner import STUCK_WINDOW_STEPS, episode_seed, failure_cause, stage_stats
 
 from . import bench_fakes as F
 
 
 def test_episode_seed_is_stable_across_processes_and_hash_seeds():
-    code = "from aecnav_cli.bench.runner import episode_seed; print(episode_seed(7, 'scene-3/ep12'))"
+    code = "from aecnav_cli.episode.runner import episode_seed; print(episode_seed(7, 'scene-3/ep12'))"
     outs = {
         subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONHASHSEED": h},
                        capture_output=True, text=True, check=True).stdout.strip()

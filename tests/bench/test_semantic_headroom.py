@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aecnav_cli.bench.runner import EpisodeRunner
+from aecnav_cli.episode.runner import EpisodeRunner
 from aecnav_cli.config import load_config
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -43,7 +43,7 @@ def test_perception_grid_names_the_paper_backends():
 
 
 def _registry_or_skip():
-    from aecnav_cli.plugins import get_registry
+    from aecnav_cli.registry import get_registry
 
     reg = get_registry()
     missing = [(k, n) for k, n in (("sim", "procedural"), ("encoder", "oracle"), ("detector", "oracle")) if n not in reg.names(k)]

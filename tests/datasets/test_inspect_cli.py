@@ -9,7 +9,7 @@ from pathlib import Path
 
 from typer.testing import CliRunner
 
-from aecnav_cli.cli import app
+from aecnav_cli.commands.cli import app
 from aecnav_cli.datasets import read_objectnav
 from tests.datasets import official
 
@@ -67,11 +67,11 @@ def test_ovon_children_and_an_explicit_scenes_dir(tmp_path):
 def test_a_broken_dataset_is_one_line_from_the_real_command(tmp_path):
     shell = official.write_hm3d_v2(tmp_path)
     (shell.parent / "content" / "TEEsavR23oF.json.gz").write_bytes(b"\x1f\x8b garbage")
-    proc = subprocess.run([sys.executable, "-m", "aecnav_cli.cli", "datasets", "inspect", str(shell)], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", "datasets", "inspect", str(shell)], capture_output=True,
                           text=True, cwd=REPO, timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "TEEsavR23oF.json.gz" in lines[0], proc.stderr
-    proc = subprocess.run([sys.executable, "-m", "aecnav_cli.cli", "datasets", "inspect", str(tmp_path / "nothing")],
+    proc = subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", "datasets", "inspect", str(tmp_path / "nothing")],
                           capture_output=True, text=True, cwd=REPO, timeout=120)
     assert proc.returncode == 2 and "no such file or folder" in proc.stderr

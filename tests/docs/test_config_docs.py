@@ -5,9 +5,9 @@ from __future__ import annotations
 import yaml
 
 from aecnav_cli.config import RunSection, load_config
-from aecnav_cli.explain import allowed_values, config_fields, explain_yaml, model_fields
+from aecnav_cli.commands.explain import allowed_values, config_fields, explain_yaml, model_fields
 from aecnav_cli.nav.params import NavConfig
-from aecnav_cli.plugins import get_registry
+from aecnav_cli.registry import get_registry
 
 from tests.foundation.test_cli import REPO, run_cli
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 
-from aecnav_cli.explain import model_fields
+from aecnav_cli.commands.explain import model_fields
 from aecnav_cli.nav.params import NavConfig
 
 from tests.foundation.test_cli import REPO

@@ -13,7 +13,7 @@ import pytest
 
 from aecnav_cli.checker import check_backend, check_observation
 from aecnav_cli.kinds import Action, Features
-from aecnav_cli.plugins import Registry
+from aecnav_cli.registry import Registry
 
 from tests.foundation.test_cli import REPO, fake_distribution, run_cli
 

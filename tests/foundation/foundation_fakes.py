@@ -7,7 +7,7 @@ import types
 from pydantic import BaseModel, ConfigDict, Field
 
 from aecnav_cli.hookspecs import hookimpl
-from aecnav_cli.plugins import Registry
+from aecnav_cli.registry import Registry
 
 
 class FakeSimSettings(BaseModel):

@@ -11,7 +11,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from aecnav_cli.checker import check_backend
 from aecnav_cli.hookspecs import hookimpl
 from aecnav_cli.kinds import Detection, Detector, Encoder, Features
-from aecnav_cli.plugins import Registry
+from aecnav_cli.registry import Registry
 
 
 class S(BaseModel):
@@ -111,7 +111,7 @@ def test_a_detector_that_never_detects_is_warned_about_on_frames_that_show_its_g
 
 def test_the_goal_frames_show_their_goal_and_the_oracle_detector_finds_it():
     from aecnav_cli.checker import GOAL_FRAMES, MIN_GOAL_FRACTION, goal_fraction, goal_frames
-    from aecnav_cli.plugins import get_registry
+    from aecnav_cli.registry import get_registry
 
     shots = goal_frames(get_registry())
     assert len(shots) == GOAL_FRAMES and len({g for g, _ in shots}) > 1

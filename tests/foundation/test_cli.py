@@ -17,7 +17,7 @@ HEAVY = ("torch", "cv2", "open3d", "numba", "transformers")
 
 def run_cli(*args: str, env: dict | None = None, cwd: Path | None = None) -> subprocess.CompletedProcess:
     full_env = {**os.environ, **(env or {})}
-    return subprocess.run([sys.executable, "-m", "aecnav_cli.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", *args], capture_output=True, text=True,
                           env=full_env, cwd=cwd or REPO, timeout=120)
 
 
@@ -38,7 +38,7 @@ def test_help_and_plugins_import_nothing_heavy():
         f"""
         import sys
         from typer.testing import CliRunner
-        from aecnav_cli.cli import app
+        from aecnav_cli.commands.cli import app
         r = CliRunner()
         assert r.invoke(app, ["--help"]).exit_code == 0
         out = r.invoke(app, ["plugins", "--json", "--options"])

@@ -8,7 +8,7 @@ import click
 import typer
 from typer.testing import CliRunner
 
-from aecnav_cli.cli import app
+from aecnav_cli.commands.cli import app
 
 
 def _commands(group: click.Command, path: tuple[str, ...] = ()):

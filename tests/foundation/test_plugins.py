@@ -9,7 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from aecnav_cli.errors import PluginError
 from aecnav_cli.hookspecs import hookimpl
-from aecnav_cli.plugins import Registry
+from aecnav_cli.registry import Registry
 
 from .foundation_fakes import FakeEncoderSettings, make_plugin
 

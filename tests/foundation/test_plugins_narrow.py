@@ -6,7 +6,7 @@ import os
 import subprocess
 import sys
 
-from aecnav_cli.plugin_listing import option_lines, plugin_lines
+from aecnav_cli.commands.plugin_listing import option_lines, plugin_lines
 
 
 def test_listing_keeps_every_line_within_the_width_and_every_name_whole():
@@ -25,7 +25,7 @@ def test_listing_keeps_every_line_within_the_width_and_every_name_whole():
 
 def test_aecnav_plugins_in_80_columns_prints_a_listing_not_a_wrapped_table():
     env = {**os.environ, "COLUMNS": "80"}
-    proc = subprocess.run([sys.executable, "-m", "aecnav_cli.cli", "plugins"], capture_output=True, text=True, env=env,
+    proc = subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", "plugins"], capture_output=True, text=True, env=env,
                           timeout=120)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()

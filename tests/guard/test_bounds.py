@@ -10,7 +10,7 @@ from pydantic import BaseModel, ValidationError
 from aecnav_cli.config import RunSection, build_config
 from aecnav_cli.errors import ConfigError
 from aecnav_cli.nav.params import ControlConfig, EvidenceConfig, GateConfig, MapConfig
-from aecnav_cli.plugins import get_registry
+from aecnav_cli.registry import get_registry
 
 BUILTIN_DIST = "aecnav"
 

@@ -11,7 +11,7 @@ import pytest
 
 from aecnav_cli.config import load_config, parse_override, read_yaml
 from aecnav_cli.errors import AecnavError
-from aecnav_cli.safeyaml import MAX_DEPTH, load_yaml_text, short_repr
+from aecnav_cli.files.safeyaml import MAX_DEPTH, load_yaml_text, short_repr
 
 REPO = Path(__file__).resolve().parents[2]
 BASE = "sim: {type: procedural}\nencoder: {type: oracle}\ndetector: {type: oracle}\n"
@@ -127,7 +127,7 @@ def test_short_repr_does_not_render_a_shared_structure_whole():
 def test_cli_config_validate_on_the_bomb_exits_2_with_one_line(tmp_path):
     path = tmp_path / "bomb.yaml"
     path.write_text(ALIAS_BOMB)
-    proc = subprocess.run([sys.executable, "-m", "aecnav_cli.cli", "config", "validate", str(path)],
+    proc = subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", "config", "validate", str(path)],
                           capture_output=True, text=True, cwd=REPO, timeout=60)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()

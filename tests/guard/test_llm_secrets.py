@@ -8,7 +8,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
 
-from aecnav_cli.confusers_llm import ConfuserLLMError, check_endpoint, generate_confusers, scrub
+from aecnav_cli.commands.confusers_llm import ConfuserLLMError, check_endpoint, generate_confusers, scrub
 
 KEY = "sk-test-0123456789abcdef"
 ANSWER = json.dumps({"chair": ["stool", "bench"]})

@@ -19,8 +19,8 @@ from aecnav_cli.config import build_config
 from aecnav_cli.errors import PluginError
 from aecnav_cli.hookspecs import hookimpl
 from aecnav_cli.kinds import Encoder, Features
-from aecnav_cli.plugin_types import type_name
-from aecnav_cli.plugins import Registry
+from aecnav_cli.registry.types import type_name
+from aecnav_cli.registry import Registry
 
 from tests.foundation.foundation_fakes import FakeEncoderSettings, fake_registry, make_plugin
 from tests.foundation.test_cli import fake_distribution
@@ -177,7 +177,7 @@ def test_the_default_config_survives_a_third_party_oracle_and_plugins_says_how_t
         """
     root = fake_distribution(tmp_path, "aecnav-mine", {"mine": "plug_mine"}, {"plug_mine": plugin})
     env = {**os.environ, "PYTHONPATH": str(root)}
-    run = lambda *a: subprocess.run([sys.executable, "-m", "aecnav_cli.cli", *a], capture_output=True, text=True,
+    run = lambda *a: subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", *a], capture_output=True, text=True,
                                     env=env, cwd=REPO, timeout=120)
     assert run("config", "validate", "configs/default.yaml").returncode == 0
     rows = json.loads(run("plugins", "--json").stdout)
@@ -190,8 +190,8 @@ def test_the_default_config_survives_a_third_party_oracle_and_plugins_says_how_t
 def test_plugins_lists_one_packages_duplicate_as_its_own_bug(monkeypatch):
     from typer.testing import CliRunner
 
-    import aecnav_cli.plugins as plugins_mod
-    from aecnav_cli.cli import app
+    import aecnav_cli.registry as plugins_mod
+    from aecnav_cli.commands.cli import app
 
     reg = Registry()
     for ep in ("first", "second"):

@@ -109,7 +109,7 @@ def test_grant_records_the_choice_and_revisions_are_saved_with_the_config():
 
 @pytest.mark.parametrize("command", ["run", "ablate", "check"])
 def test_the_flag_exists_on_run_ablate_and_check(command):
-    proc = subprocess.run([sys.executable, "-m", "aecnav_cli.cli", command, "--help"], capture_output=True, text=True,
+    proc = subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", command, "--help"], capture_output=True, text=True,
                           cwd=REPO, timeout=60, env={**__import__("os").environ, "COLUMNS": "200"})
     assert "--trust-remote-code" in proc.stdout
 
@@ -118,7 +118,7 @@ def test_the_flag_exists_on_run_ablate_and_check(command):
 def test_check_without_the_flag_shows_the_refusal(tmp_path):
     pytest.importorskip("torch")
     env = {k: v for k, v in __import__("os").environ.items() if k not in (TRUST_ENV, "HF_HUB_OFFLINE")}
-    proc = subprocess.run([sys.executable, "-m", "aecnav_cli.cli", "check", "encoder", "c-radio-v4"], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", "check", "encoder", "c-radio-v4"], capture_output=True,
                           text=True, cwd=REPO, timeout=120, env={**env, "COLUMNS": "400", "TORCH_HOME": str(tmp_path)})
     assert proc.returncode == 1
     assert "RemoteCodeRefused" in proc.stdout and "--trust-remote-code" in proc.stdout
@@ -127,7 +127,7 @@ def test_check_without_the_flag_shows_the_refusal(tmp_path):
 def test_config_validate_points_out_a_config_that_trusts_itself(tmp_path):
     from typer.testing import CliRunner
 
-    from aecnav_cli.cli import app
+    from aecnav_cli.commands.cli import app
 
     path = tmp_path / "c.yaml"
     path.write_text("sim: {type: procedural}\nencoder: {type: c-radio-v4, trust_remote_code: true}\ndetector: {type: oracle}\n")

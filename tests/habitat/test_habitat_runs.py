@@ -13,7 +13,7 @@ from tests.habitat.conftest import SID
 
 
 def test_one_episode_through_the_runner_with_the_oracle_perception(standin, metric_root):
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.episode.runner import EpisodeRunner
 
     cfg = build_config({
         "sim": {"type": "habitat", "data_root": str(metric_root), "width": 64, "height": 48, "goal_categories": ["chair"]},

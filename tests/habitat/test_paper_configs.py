@@ -44,7 +44,7 @@ def test_baseline_twins_differ_only_in_perception(name):
 
 
 def test_config_validate_on_all_of_them_imports_no_habitat_sim_nor_torch():
-    code = ("import sys\nfrom aecnav_cli.cli import app\nfrom typer.testing import CliRunner\n"
+    code = ("import sys\nfrom aecnav_cli.commands.cli import app\nfrom typer.testing import CliRunner\n"
             f"paths = sorted(str(p) for p in __import__('pathlib').Path({str(PAPER)!r}).glob('*.yaml'))\n"
             "res = CliRunner().invoke(app, ['config', 'validate', *paths])\n"
             "print(res.exit_code, res.output.count(': valid'), [m for m in ('habitat_sim', 'torch') if m in sys.modules])\n")

@@ -8,7 +8,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
 
-from aecnav_cli.confusers_llm import ConfuserLLMError, generate_confusers, merge_generated
+from aecnav_cli.commands.confusers_llm import ConfuserLLMError, generate_confusers, merge_generated
 from aecnav_cli.nav.confusers import load_confusers
 
 

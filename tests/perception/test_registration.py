@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from aecnav_cli.errors import BackendUnavailable
-from aecnav_cli.plugins import get_registry
+from aecnav_cli.registry import get_registry
 
 BACKENDS = [
     ("encoder", "c-radio-v4", "aecnav_plugins.encoders.radio"),

@@ -22,7 +22,7 @@ from .conftest import TOKEN
 from .raw_link import RawSession
 
 ROOT = Path(__file__).resolve().parents[2]
-AECNAV = [sys.executable, "-c", "from aecnav_cli.cli import main; main()"]
+AECNAV = [sys.executable, "-c", "from aecnav_cli.commands.cli import main; main()"]
 
 
 def _go2(url, out, *extra, token=TOKEN):

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 from rich.console import Console
 
 from aecnav_cli.kinds import Action
-from aecnav_cli.robot_panel import PanelAgent, render, split_ms
+from aecnav_cli.commands.robot_panel import PanelAgent, render, split_ms
 from aecnav_plugins.robots.go2 import protocol as P
 from aecnav_plugins.robots.go2.client import Health
 
@@ -83,7 +83,7 @@ def test_a_piped_panel_ends_its_last_line_before_the_next_print():
     from rich.live import Live
     from rich.text import Text
 
-    from aecnav_cli.robot_cli import stop_live
+    from aecnav_cli.commands.robot import stop_live
 
     buf = io.StringIO()
     console = Console(file=buf, force_terminal=False, width=120)

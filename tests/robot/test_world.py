@@ -53,7 +53,7 @@ def test_actions_and_velocity_commands_move_the_robot_in_the_episode_frame(bridg
 
 
 def test_ctrl_c_stops_the_robot_before_the_program_exits(bridge, tmp_path):
-    proc = subprocess.Popen([sys.executable, "-c", "from aecnav_cli.cli import main; main()", "robot", "go2", "--config",
+    proc = subprocess.Popen([sys.executable, "-c", "from aecnav_cli.commands.cli import main; main()", "robot", "go2", "--config",
                              "configs/robots/go2-emulator.yaml", "--target", "bathtub", "--url", bridge.url, "--token", TOKEN,
                              "--no-panel", "--out", str(tmp_path / "run")], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env={**os.environ, "COLUMNS": "200"}, preexec_fn=as_foreground)
@@ -102,7 +102,7 @@ def test_clear_estop_through_the_cli_unlatches_and_leaves_the_robot_disarmed(bri
     s.send(P.CmdStop(P.StopLevel.ESTOP))
     assert s.wait_for(P.Status, 1.0, lambda st: st.state == P.BridgeState.ESTOP)
     s.close()
-    run = subprocess.run([sys.executable, "-c", "from aecnav_cli.cli import main; main()", "robot", "go2", "--clear-estop",
+    run = subprocess.run([sys.executable, "-c", "from aecnav_cli.commands.cli import main; main()", "robot", "go2", "--clear-estop",
                           "--config", "configs/robots/go2-emulator.yaml", "--url", bridge.url, "--token", TOKEN],
                          cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert run.returncode == 0 and "e-stop cleared" in run.stdout, run.stderr

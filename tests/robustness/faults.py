@@ -171,7 +171,7 @@ def register_backends(register):
 
 def faulty_registry():
     """A registry holding only this plugin's backends."""
-    from aecnav_cli.plugins import Registry
+    from aecnav_cli.registry import Registry
 
     reg = Registry()
     reg.add_module(sys.modules[__name__], "test-faults")
@@ -192,7 +192,7 @@ def faulty_config(*, fault: str = "none", fault_episode: str = "ep001", nan_seed
 
 def make_runner(cfg):
     """The picklable runner factory of the fast family."""
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.episode.runner import EpisodeRunner
 
     return EpisodeRunner(cfg, registry=faulty_registry(), agent_factory=PerceivingAgent)
 

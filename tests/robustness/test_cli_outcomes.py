@@ -34,7 +34,7 @@ def plugin_path(tmp_path) -> str:
 
 
 def _cli(args: list[str], pythonpath: str, **env: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "aecnav_cli.cli", *args], cwd=ROOT, capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", *args], cwd=ROOT, capture_output=True, text=True,
                           timeout=300, env={**os.environ, "PYTHONPATH": pythonpath, "COLUMNS": "200", **env})
 
 
@@ -71,7 +71,7 @@ def _check_one_faulty_episode(done: subprocess.CompletedProcess, out: Path, ids:
 ])
 def test_the_real_cli_and_agent_survive_a_faulty_episode_and_exit_1_naming_it(
         tmp_path, plugin_path, workers, sim, nan, cause, says):
-    from aecnav_cli.bench.runner import episode_seed
+    from aecnav_cli.episode.runner import episode_seed
 
     encoder = {"nan_seed": episode_seed(0, "ep001")} if nan else {}
     out = tmp_path / "run"
@@ -81,7 +81,7 @@ def test_the_real_cli_and_agent_survive_a_faulty_episode_and_exit_1_naming_it(
 
 @pytest.mark.slow  # the embedded world and the oracle encoder: open3d in every process
 def test_the_real_cli_on_the_embedded_world_survives_a_nan_encoder_and_a_segfault(tmp_path, plugin_path):
-    from aecnav_cli.bench.runner import episode_seed
+    from aecnav_cli.episode.runner import episode_seed
 
     ids = ["000_000", "000_001", "000_002"]
     cfg = _config(tmp_path, {}, {"type": "faulty-oracle", "nan_seed": episode_seed(0, ids[1])}, real_world=True)
@@ -138,7 +138,7 @@ def test_the_confuser_table_is_recorded_and_a_resume_with_another_is_refused(tmp
 def test_a_resume_with_only_set_is_not_told_to_drop_config(tmp_path):
     from typer.testing import CliRunner
 
-    from aecnav_cli.cli import app
+    from aecnav_cli.commands.cli import app
     from aecnav_cli.config import load_config
 
     out = tmp_path / "run"
@@ -176,7 +176,7 @@ def test_ctrl_c_stops_the_run_and_its_workers_in_one_line_and_keeps_what_finishe
 
     out = tmp_path / "run"
     cfg = _config(tmp_path, {"fault": "hang", "fault_episode": "ep001"}, {})
-    proc = subprocess.Popen([sys.executable, "-m", "aecnav_cli.cli", "run", "-c", str(cfg), "-o", str(out), "-w", "1"],
+    proc = subprocess.Popen([sys.executable, "-m", "aecnav_cli.commands.cli", "run", "-c", str(cfg), "-o", str(out), "-w", "1"],
                             cwd=ROOT, env={**os.environ, "PYTHONPATH": plugin_path}, start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=as_foreground)
     try:

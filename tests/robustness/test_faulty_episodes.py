@@ -8,7 +8,7 @@ import pytest
 
 from aecnav_cli.bench import results as R
 from aecnav_cli.bench.benchmark import errors_message, run_benchmark
-from aecnav_cli.bench.runner import episode_seed
+from aecnav_cli.episode.runner import episode_seed
 
 from . import faults
 

@@ -80,7 +80,7 @@ def test_a_cached_frame_serves_its_colour_unshaded_and_the_cache_counts_its_hits
 
 
 def test_a_run_with_oracle_perception_never_shades(tmp_path, monkeypatch):
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.episode.runner import EpisodeRunner
 
     calls = _count_shading(monkeypatch)
     cfg = load_config(ROOT / "configs" / "default.yaml", ["run.episodes=1", "sim.num_scenes=1", "sim.episodes_per_scene=1",

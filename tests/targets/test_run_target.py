@@ -9,7 +9,7 @@ import pytest
 from pydantic import BaseModel, ConfigDict, Field
 
 from aecnav_cli.errors import ConfigError
-from aecnav_cli.targets import default_config_path, resolve_world_target, world_categories
+from aecnav_cli.config.targets import default_config_path, resolve_world_target, world_categories
 
 from tests.foundation.test_cli import REPO, run_cli
 

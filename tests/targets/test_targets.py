@@ -3,7 +3,7 @@
 import pytest
 
 from aecnav_cli.errors import ConfigError
-from aecnav_cli.targets import normalize_target, resolve_target
+from aecnav_cli.config.targets import normalize_target, resolve_target
 
 CATS = ("chair", "bed", "plant", "toilet", "tv_monitor", "sofa", "bench", "coffee_machine", "trash_can", "stool")
 
@@ -72,7 +72,7 @@ def test_the_procedural_world_lists_every_category_a_target_may_name():
     pytest.importorskip("aecnav_plugins.sims.procedural.settings")
     from aecnav_plugins.sims.procedural.settings import ProceduralSettings
 
-    from aecnav_cli.targets import resolve_world_target
+    from aecnav_cli.config.targets import resolve_world_target
 
     settings = ProceduralSettings()
     with pytest.raises(ConfigError) as err:

@@ -17,7 +17,7 @@ CONFIG = Path(__file__).resolve().parents[2] / "configs" / "default.yaml"
 @pytest.mark.slow
 def test_recorded_default_episode_replays_every_step(tmp_path):
     from aecnav_cli.config import load_config
-    from aecnav_cli.viz.record_episode import record_one
+    from aecnav_cli.episode.record import record_one
 
     cfg = load_config(CONFIG, ["sim.width=160", "sim.height=120", "run.episodes=1"])
     out = record_one(cfg, tmp_path, episode=0, max_steps=20, video=False)

@@ -221,7 +221,7 @@ def test_a_run_that_does_not_record_imports_no_recording_code():
     import subprocess
     import sys
 
-    code = ("import sys, aecnav_cli.bench.runner, aecnav_cli.bench.executors; "
+    code = ("import sys, aecnav_cli.episode.runner, aecnav_cli.bench.executors; "
             "bad = [m for m in sys.modules if m.startswith('aecnav_cli.viz.') or m.startswith('imageio')]; "
             "assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -195,7 +195,7 @@ def test_aecnav_run_rrd_writes_a_recording_of_the_episode(tmp_path):
     """The real loop (procedural world, oracle perception, the agent) through the CLI, tiny and short."""
     from typer.testing import CliRunner
 
-    from aecnav_cli.cli import app
+    from aecnav_cli.commands.cli import app
 
     rrd = tmp_path / "ep.rrd"
     res = CliRunner().invoke(app, ["run", "-c", str(CONFIG), "-n", "1", "--out", str(tmp_path / "run"), "--rrd", str(rrd),

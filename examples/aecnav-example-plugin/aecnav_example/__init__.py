@@ -37,7 +37,7 @@ class OneRoomSettings(BaseModel):
         return self
 
     def target_categories(self) -> tuple[str, ...]:
-        """What `aecnav run --target` may name here (the convention of aecnav_cli/targets.py)."""
+        """What `aecnav run --target` may name here (the convention of aecnav_cli/config/targets.py)."""
         return self.objects
 
 

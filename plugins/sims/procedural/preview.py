@@ -12,7 +12,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from aecnav_cli.userfiles import make_user_file
+from aecnav_cli.files.userfiles import make_user_file
 from aecnav_plugins.sims.procedural import annotate as A
 from aecnav_plugins.sims.procedural.house import describe
 from aecnav_plugins.sims.procedural.settings import ProceduralSettings

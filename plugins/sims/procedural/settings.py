@@ -91,7 +91,7 @@ class ProceduralSettings(BaseModel):
     )
 
     def target_categories(self) -> tuple[str, ...]:
-        """Every category a target may name (``aecnav_cli.targets``' convention): all the object
+        """Every category a target may name (``aecnav_cli.config.targets``' convention): all the object
         categories the houses hold, not only the default goal set."""
         from aecnav_plugins.sims.procedural.objects import CATEGORIES  # numpy only
 

@@ -35,7 +35,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", nargs="+", default=["000_000", "007_003", "004_007", "008_003"])
     args = ap.parse_args()
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.episode.runner import EpisodeRunner
     from aecnav_cli.config import load_config
 
     cfg = load_config(ROOT / "configs/default.yaml", ["sim.width=160", "sim.height=120", "run.workers=1"])

@@ -46,7 +46,7 @@ def _load(config: Optional[Path], overrides: list[str]):
 def resolve_robot_target(name: str, oracle: bool) -> str:
     """The goal category for ``--target``: strict against the emulator's categories with the oracle
     perception (it only knows those), open-vocabulary otherwise (known names are normalised)."""
-    from aecnav_cli.targets import normalize_target, resolve_target
+    from aecnav_cli.config.targets import normalize_target, resolve_target
     from aecnav_plugins.sims.procedural.objects import CATEGORIES
 
     if oracle:
@@ -77,7 +77,7 @@ def go2(
 ) -> None:
     """Find TARGET with the robot in real time; exit 0 only when it stopped at the target."""
     from aecnav_cli.bench.benchmark import default_out_dir
-    from aecnav_cli.userfiles import atomic_write_text
+    from aecnav_cli.files.userfiles import atomic_write_text
 
     if target is None and not clear_estop:
         raise AecnavError("give --target, e.g. --target 'coffee machine'")
@@ -93,7 +93,7 @@ def go2(
     settings = cfg.robot.settings
     if token:  # the backend reads it from there; it is never written to config.yaml
         os.environ[getattr(settings, "token_env", "AECNAV_ROBOT_TOKEN")] = token
-    from aecnav_cli.plugins import get_registry
+    from aecnav_cli.registry import get_registry
 
     probe = get_registry().create("robot", cfg.robot)  # fail fast (wrong token, no bridge) before the models load
     try:
@@ -123,8 +123,8 @@ def _drive(cfg, out_dir: Path, goal: str, panel: bool) -> int:
     from rich.live import Live
 
     from aecnav_cli.bench.results import append_jsonl
-    from aecnav_cli.bench.runner import EpisodeRunner, _default_agent_factory
-    from aecnav_cli.robot_panel import PanelAgent, link_line
+    from aecnav_cli.episode.runner import EpisodeRunner, _default_agent_factory
+    from aecnav_cli.commands.robot_panel import PanelAgent, link_line
 
     holder: dict = {}
     live = Live(console=console, refresh_per_second=8, transient=False) if panel else None

@@ -17,8 +17,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from aecnav_cli.errors import ConfigError
 from aecnav_cli.nav.params import NavConfig
-from aecnav_cli.plugins import Registry, get_registry, suggest
-from aecnav_cli.safeyaml import load_yaml_text, one_line, read_yaml_file, short_repr
+from aecnav_cli.registry import Registry, get_registry, suggest
+from aecnav_cli.files.safeyaml import load_yaml_text, one_line, read_yaml_file, short_repr
 
 BACKEND_SECTIONS = {"sim": "sim", "robot": "robot", "encoder": "encoder", "detector": "detector"}
 SECTIONS = ("sim", "robot", "encoder", "detector", "nav", "run")
@@ -220,7 +220,7 @@ def apply_overrides_to_data(data: dict[str, Any], overrides: Iterable[str]) -> d
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
-    """A config file's top-level mapping, read within :mod:`aecnav_cli.safeyaml`'s size and alias limits."""
+    """A config file's top-level mapping, read within :mod:`aecnav_cli.files.safeyaml`'s size and alias limits."""
     path = Path(path)
     data = read_yaml_file(path, "config file") or {}
     if not isinstance(data, dict):

@@ -1,10 +1,10 @@
 """Record one episode of a config, outside a benchmark run: the step log, the video, a chosen frame.
 
-    python -m aecnav_cli.viz.record_episode configs/default.yaml --episode 0 --steps 120 \\
+    python -m aecnav_cli.episode.record configs/default.yaml --episode 0 --steps 120 \\
         --out /tmp/rec --frame 60 --png docs/img/frame.png [--rrd ep.rrd] [--set nav.gate.tau_gate=0.1 ...]
 
 Backends and the agent are built exactly as the episode runner builds them
-(:class:`aecnav_cli.bench.runner.EpisodeRunner`); this module only drives the loop with an
+(:class:`aecnav_cli.episode.runner.EpisodeRunner`); this module only drives the loop with an
 :class:`~aecnav_cli.viz.recorder.EpisodeRecorder` attached. Goal instances come from the world's
 ``goal_positions()`` when it has one (the procedural world does).
 """
@@ -32,7 +32,7 @@ def record_one(cfg: Any, out_dir: Path, *, episode: int | str = 0, max_steps: in
     """
     import numpy as np
 
-    from aecnav_cli.bench.runner import EpisodeRunner, episode_seed
+    from aecnav_cli.episode.runner import EpisodeRunner, episode_seed
     from aecnav_cli.viz.recorder import EpisodeRecorder
 
     with EpisodeRunner(cfg, registry=registry) as runner:
@@ -86,7 +86,7 @@ def record_one(cfg: Any, out_dir: Path, *, episode: int | str = 0, max_steps: in
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry (see the module docstring)."""
-    ap = argparse.ArgumentParser(prog="python -m aecnav_cli.viz.record_episode", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m aecnav_cli.episode.record", description=__doc__.splitlines()[0])
     ap.add_argument("config", type=Path)
     ap.add_argument("--episode", default="0", help="index into the episode set, or an episode id")
     ap.add_argument("--steps", type=int, default=None, help="stop after this many steps")

@@ -26,7 +26,7 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from aecnav_cli.kinds import EpisodeSpec, Observation
-from aecnav_cli.userfiles import make_user_file
+from aecnav_cli.files.userfiles import make_user_file
 
 _STREAMED = (("depth", np.float32, 2), ("pose", np.float64, 2), ("rgb", np.uint8, 3))
 """(name, dtype, ndim of one frame) of the per-frame arrays."""

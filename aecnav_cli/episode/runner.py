@@ -43,7 +43,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from aecnav_cli.bench.compile_clock import compile_seconds
+from aecnav_cli.episode.compile_clock import compile_seconds
 from aecnav_cli.kinds import Action, EpisodeSpec, Observation
 
 STAGES = ("sensing", "perception", "evidence", "mapping", "planning", "scheduling")
@@ -130,7 +130,7 @@ class _ScoreTap:
         return getattr(self._encoder, name)
 
 
-from aecnav_cli.bench.framefile import FrameFileWriter as _FrameRecorder  # noqa: E402  (streams to disk; format there)
+from aecnav_cli.episode.framefile import FrameFileWriter as _FrameRecorder  # noqa: E402  (streams to disk; format there)
 
 
 def _goal_pixels(obs: Observation, goal: str) -> int:
@@ -165,7 +165,7 @@ class EpisodeRunner:
     def __init__(self, cfg: Any, *, registry: Any = None, agent_factory: AgentFactory | None = None,
                  shared: dict[str, Any] | None = None) -> None:
         if registry is None:
-            from aecnav_cli.plugins import get_registry
+            from aecnav_cli.registry import get_registry
 
             registry = get_registry()
         self.cfg = cfg

@@ -59,7 +59,7 @@ def plugins(
     options: bool = typer.Option(False, "--options", help="also list each backend's settings"),
 ) -> None:
     """List the installed plugins and the backends they register."""
-    from aecnav_cli.plugins import get_registry
+    from aecnav_cli.registry import get_registry
 
     registry = get_registry()
     rows = []
@@ -141,11 +141,11 @@ def _print_options(rows: list[dict]) -> None:
         console.print(sub)
 
 
-from aecnav_cli.plugin_listing import WIDE_TABLE_COLUMNS, option_lines, plugin_lines  # noqa: E402
+from aecnav_cli.commands.plugin_listing import WIDE_TABLE_COLUMNS, option_lines, plugin_lines  # noqa: E402
 
 
 def _type_name(annotation, metadata=()) -> str:
-    from aecnav_cli.plugin_types import type_name
+    from aecnav_cli.registry.types import type_name
 
     return type_name(annotation, metadata)
 
@@ -169,7 +169,7 @@ def config_show(config: Path = typer.Argument(..., help="a run config YAML file"
 
     cfg = load_config(config, overrides or [])
     if explain:
-        from aecnav_cli.explain import explain_yaml
+        from aecnav_cli.commands.explain import explain_yaml
 
         sys.stdout.write(explain_yaml(cfg))
         return
@@ -282,7 +282,7 @@ def run(
     if target is not None:
         if resume is not None:
             raise AecnavError("--target starts a new run; --resume DIR continues one with the target it was started with")
-        from aecnav_cli.targets import config_with_target
+        from aecnav_cli.config.targets import config_with_target
 
         cfg = config_with_target(cfg, target)
     if trust_remote_code:  # a resume keeps its saved config as it was: the flag then only allows, for this process
@@ -323,7 +323,7 @@ def find(
     """Short for `aecnav run --target TARGET`, on the default config unless --config names another."""
     import inspect
 
-    from aecnav_cli.targets import default_config_path
+    from aecnav_cli.config.targets import default_config_path
 
     defaults = {k: getattr(p.default, "default", p.default) for k, p in inspect.signature(run).parameters.items()}
     run(**{**defaults, "config": config or default_config_path(), "overrides": overrides, "episodes": episodes, "out": out,
@@ -347,7 +347,7 @@ def ablate(
     from aecnav_cli.bench.progress import ablation_progress
     from aecnav_cli.config import load_config
 
-    from aecnav_cli.safeyaml import read_yaml_file
+    from aecnav_cli.files.safeyaml import read_yaml_file
 
     read_yaml_file(grid, "grid file")  # size, nesting and alias limits before the grid is parsed
     cfg = load_config(config, [*(overrides or []), *(["run.spread_houses=true"] if spread_houses else [])])
@@ -415,7 +415,7 @@ def sim_preview(
 ) -> None:
     """Render the start view and the plan of a procedural house with its first episode."""
     from aecnav_cli.config import _validate, parse_override
-    from aecnav_cli.plugins import get_registry
+    from aecnav_cli.registry import get_registry
 
     spec = get_registry().get("sim", "procedural")
     fields = {}
@@ -432,9 +432,9 @@ def sim_preview(
     console.print(result["description"], highlight=False)
 
 
-# --- robot (aecnav_cli/robot_cli.py) -------------------------------------------------------------
+# --- robot (aecnav_cli/commands/robot.py) -------------------------------------------------------------
 
-from aecnav_cli.robot_cli import robot_app  # noqa: E402  (typer and rich only)
+from aecnav_cli.commands.robot import robot_app  # noqa: E402  (typer and rich only)
 app.add_typer(robot_app, name="robot")
 
 # --- confusers ---------------------------------------------------------------------------------
@@ -456,7 +456,7 @@ def confusers_generate(
     """Ask an LLM for up to three visually similar categories per target and merge them into the cache."""
     import os
 
-    from aecnav_cli.confusers_llm import generate_confusers, merge_generated
+    from aecnav_cli.commands.confusers_llm import generate_confusers, merge_generated
 
     if provider != "openai-compatible":
         raise AecnavError(f"--provider {provider}: unknown; use 'openai-compatible' (any endpoint with /chat/completions)")

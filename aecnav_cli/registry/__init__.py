@@ -25,7 +25,7 @@ from pydantic import BaseModel
 from aecnav_cli import hookspecs
 from aecnav_cli.errors import PluginError
 from aecnav_cli.kinds import KINDS
-from aecnav_cli.safeyaml import short_repr
+from aecnav_cli.files.safeyaml import short_repr
 
 ENTRY_POINT_GROUP = "aecnav"
 LOAD_ENV = "AECNAV_LOAD_PLUGINS"

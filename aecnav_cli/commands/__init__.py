@@ -1,0 +1,1 @@
+"""The command line: ``aecnav`` and its subcommands (thin: parse, load the config, call the rooms below)."""
