@@ -289,7 +289,8 @@ def run(
         from aecnav_cli.trust import grant
 
         cfg = grant(cfg if resume is None else None) or cfg
-    from aecnav_cli.viz.rerun_view import recordings_note, rerun_runner_factory
+    from aecnav_cli.bench.views import rerun_runner_factory
+    from aecnav_cli.viz.rerun_view import recordings_note
 
     factory = rerun_runner_factory(view, rrd, cfg)  # None without --view/--rrd
     try:

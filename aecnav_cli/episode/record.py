@@ -3,23 +3,21 @@
     python -m aecnav_cli.episode.record configs/default.yaml --episode 0 --steps 120 \\
         --out /tmp/rec --frame 60 --png docs/img/frame.png [--rrd ep.rrd] [--set nav.gate.tau_gate=0.1 ...]
 
-Backends and the agent are built exactly as the episode runner builds them
-(:class:`aecnav_cli.episode.runner.EpisodeRunner`); this module only drives the loop with an
-:class:`~aecnav_cli.viz.recorder.EpisodeRecorder` attached. Goal instances come from the world's
+The episode runs in the episode runner's loop (:class:`aecnav_cli.episode.runner.EpisodeRunner`)
+with an :class:`~aecnav_cli.viz.recorder.EpisodeRecorder` as its observer. Goal instances come from the world's
 ``goal_positions()`` when it has one (the procedural world does).
 """
 
 from __future__ import annotations
 
 import argparse
-import random
+import statistics
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from aecnav_cli.errors import AecnavError
-from aecnav_cli.kinds import Action
 
 
 def record_one(cfg: Any, out_dir: Path, *, episode: int | str = 0, max_steps: int | None = None,
@@ -29,10 +27,10 @@ def record_one(cfg: Any, out_dir: Path, *, episode: int | str = 0, max_steps: in
 
     episode: index into the config's episode set, or an episode id. max_steps: cut the episode
     short (default: the config's step budget). rrd: also save the episode as a rerun recording there.
+    The episode runs in the runner's loop, seed included, exactly as a benchmark runs it; the
+    recorder is its observer.
     """
-    import numpy as np
-
-    from aecnav_cli.episode.runner import EpisodeRunner, episode_seed
+    from aecnav_cli.episode.runner import EpisodeRunner
     from aecnav_cli.viz.recorder import EpisodeRecorder
 
     with EpisodeRunner(cfg, registry=registry) as runner:
@@ -47,41 +45,33 @@ def record_one(cfg: Any, out_dir: Path, *, episode: int | str = 0, max_steps: in
             if not matches:
                 raise AecnavError(f"no episode with id {episode!r} in the config's episode set")
             spec = matches[0]
-        world, agent = runner.world, runner.agent
-        budget = int(max_steps if max_steps is not None else cfg.nav.control.max_steps)
-        seed = episode_seed(cfg.run.seed, spec.episode_id)  # the seed a benchmark run gives this episode
-        random.seed(seed)
-        np.random.seed(seed % (2**32))
-        t = time.perf_counter()
-        obs = world.reset(spec, seed)
-        sensing_ms = (time.perf_counter() - t) * 1e3
-        agent.reset(spec.object_category, seed)
-        goals = world.goal_positions() if hasattr(world, "goal_positions") else None
-        rec = EpisodeRecorder(Path(out_dir), spec.episode_id, video=video, fps=fps)
+        rec: Any = EpisodeRecorder(Path(out_dir), spec.episode_id, video=video, fps=fps)
         if rrd is not None:
             from aecnav_cli.viz.rerun_view import RerunSink, make_target
 
             rec = RerunSink(make_target(None, Path(rrd), n_episodes=1), spec.episode_id, rec)
-        record_ms: list[float] = []
-        steps = 0
-        try:
-            while steps < budget:
-                action = agent.step(obs)
-                stage = {"sensing": sensing_ms}
-                stage.update({k: v[-1] for k, v in agent.timings_ms.items() if len(v)})
-                t = time.perf_counter()
-                rec.add_step(steps, obs, agent, action, stage, goals)
-                record_ms.append((time.perf_counter() - t) * 1e3)
-                steps += 1
-                t = time.perf_counter()
-                obs = world.act(action)
-                sensing_ms = (time.perf_counter() - t) * 1e3
-                if action == Action.STOP:
-                    break
-        finally:
-            paths = rec.close()
-        return {**paths, "steps": steps, "metrics": dict(world.metrics()),
-                "record_ms_median": float(np.median(record_ms)) if record_ms else None}
+        timed = _Timed(rec)
+        result = runner.run(spec, observers=[timed], max_steps=max_steps)
+        if result.get("error"):
+            raise AecnavError(f"episode {spec.episode_id}: {result['error']}")
+        return {**timed.paths, "steps": result["steps"], "metrics": dict(runner.world.metrics()),
+                "record_ms_median": statistics.median(timed.ms) if timed.ms else None}
+
+
+class _Timed:
+    """An observer that times another's ``add_step`` and keeps what its ``close`` returned."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner, self.ms, self.paths = inner, [], {}
+
+    def add_step(self, *args: Any) -> None:
+        t = time.perf_counter()
+        self.inner.add_step(*args)
+        self.ms.append((time.perf_counter() - t) * 1e3)
+
+    def close(self) -> Any:
+        self.paths = dict(self.inner.close() or {})
+        return self.paths
 
 
 def main(argv: list[str] | None = None) -> int:

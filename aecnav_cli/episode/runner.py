@@ -39,11 +39,12 @@ import time
 import traceback
 import zlib
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from aecnav_cli.episode.compile_clock import compile_seconds
+from aecnav_cli.episode.observers import ObserverFactory, StepObserver, close_all, recorder
 from aecnav_cli.kinds import Action, EpisodeSpec, Observation
 
 STAGES = ("sensing", "perception", "evidence", "mapping", "planning", "scheduling")
@@ -177,8 +178,9 @@ class EpisodeRunner:
         self._tap = _ScoreTap(self.encoder)
         self.agent = (agent_factory or _default_agent_factory)(cfg.nav, self._tap, self.detector)
         self._episodes: list[EpisodeSpec] | None = None
-        self.step_sink: Callable[[EpisodeSpec, Any], Any] | None = None
-        """``step_sink(spec, recorder_or_None) -> sink``: one more per-step observer (the rerun view), called like the recorder."""
+        self.step_sink: ObserverFactory | None = None
+        """One more observer for every episode this runner runs (the rerun view): ``step_sink(spec, recorder_or_None)``
+        (:mod:`aecnav_cli.episode.observers`); it stands in for the recorder, which it is given to forward to."""
 
     # -- episodes ---------------------------------------------------------------------------
 
@@ -198,12 +200,15 @@ class EpisodeRunner:
                                   f"{shown}; results are keyed by id, so give every episode its own id")
         return self._episodes
 
-    def run(self, spec: EpisodeSpec, record_frames: Path | None = None, recording_dir: Path | None = None) -> dict[str, Any]:
+    def run(self, spec: EpisodeSpec, record_frames: Path | None = None, recording_dir: Path | None = None, *,
+            observers: Sequence[StepObserver] = (), max_steps: int | None = None) -> dict[str, Any]:
         """Run one episode; never raises for an episode that fails (the result records the error).
 
         record_frames: write the episode's frames to this ``.npz`` (format: :class:`_FrameRecorder`).
         recording_dir: write the step log and video (docs/recordings.md) under this folder; the
-        recorder's time counts in ``wall_s`` but in no stage.
+        recorder's time counts in ``wall_s`` but in no stage. observers: more observers of this
+        episode (:mod:`aecnav_cli.episode.observers`), called after the recorder and closed at the
+        end. max_steps: a shorter step budget than ``nav.control.max_steps`` (a recording cut short).
         """
         seed = episode_seed(self.cfg.run.seed, spec.episode_id)
         result: dict[str, Any] = {
@@ -212,7 +217,7 @@ class EpisodeRunner:
         }
         t0, c0 = time.perf_counter(), compile_seconds()
         try:
-            result.update(self._run(spec, seed, record_frames, recording_dir))
+            result.update(self._run(spec, seed, record_frames, recording_dir, list(observers), max_steps))
             result["error"] = None
         except Exception as exc:  # an episode that raises is recorded and the run goes on
             result.update(
@@ -224,7 +229,8 @@ class EpisodeRunner:
         result["compile_s"] = round(compile_seconds() - c0, 4)  # inside wall_s; the summary reports it apart
         return result
 
-    def _run(self, spec: EpisodeSpec, seed: int, record_frames: Path | None, recording_dir: Path | None) -> dict[str, Any]:
+    def _run(self, spec: EpisodeSpec, seed: int, record_frames: Path | None, recording_dir: Path | None,
+             observers: list[StepObserver], max_steps: int | None) -> dict[str, Any]:
         agent = self.agent
         _seed_globals(seed)
         sensing: list[float] = []
@@ -236,18 +242,14 @@ class EpisodeRunner:
         gate = getattr(agent, "gate", None)
         gate0 = (getattr(gate, "calls", 0), getattr(gate, "skips", 0))
         frames = _FrameRecorder(Path(record_frames)) if record_frames is not None else None
-        steplog = None
-        if recording_dir is not None:
-            from aecnav_cli.viz.recorder import EpisodeRecorder  # cv2, imageio: only when recording
-
-            steplog = EpisodeRecorder(Path(recording_dir), spec.episode_id)
+        steplog = recorder(Path(recording_dir), spec.episode_id) if recording_dir is not None else None
         if self.step_sink is not None:
             steplog = self.step_sink(spec, steplog)  # it forwards each step to the recorder, if any
+        watchers = ([steplog] if steplog is not None else []) + observers
         try:
-            loop = self._loop(spec, obs, sensing, frames, steplog)
+            loop = self._loop(spec, obs, sensing, frames, watchers, max_steps)
         finally:
-            if steplog is not None:
-                steplog.close()
+            close_all(watchers)
         metrics = dict(self.world.metrics())
         stage_ms = {"sensing": stage_stats(sensing)}
         for name, values in _timings(agent).items():
@@ -284,12 +286,12 @@ class EpisodeRunner:
         }
 
     def _loop(self, spec: EpisodeSpec, obs: Observation, sensing: list[float],
-              frames: _FrameRecorder | None, steplog: Any) -> dict[str, Any]:
+              frames: _FrameRecorder | None, watchers: list[StepObserver], budget: int | None = None) -> dict[str, Any]:
         """Step until STOP or the budget; the runner's bookkeeping beside the agent's decisions."""
         agent, world = self.agent, self.world
-        max_steps = int(self.cfg.nav.control.max_steps)
+        max_steps = int(self.cfg.nav.control.max_steps if budget is None else budget)
         evidence = getattr(agent, "evidence", None)
-        goals_xy = world.goal_positions() if steplog is not None and hasattr(world, "goal_positions") else None
+        goals_xy = world.goal_positions() if watchers and hasattr(world, "goal_positions") else None
         min_px = max(1, int(MIN_TARGET_FRACTION * obs.depth_m.shape[0] * obs.depth_m.shape[1]))
         out: dict[str, Any] = {"steps": 0, "stopped": False, "saw_target": False, "first_seen_step": None,
                                "committed": False, "positions": [], "compile_method_s": 0.0}
@@ -303,9 +305,10 @@ class EpisodeRunner:
             out["compile_method_s"] += compile_seconds() - c0
             if frames is not None:
                 frames.add(obs, self._tap.last_scene_score)
-            if steplog is not None:
+            if watchers:
                 step_ms = {"sensing": sensing[-1], **_last_step_ms(agent)}
-                steplog.add_step(step, obs, agent, action, step_ms, goals_xy)
+                for watcher in watchers:
+                    watcher.add_step(step, obs, agent, action, step_ms, goals_xy)
             if not out["committed"] and evidence is not None and evidence.committed() is not None:
                 out["committed"] = True
             out["steps"] = step + 1

@@ -235,20 +235,6 @@ class RerunSinkFactory:
         return RerunSink(self.target, spec.episode_id, inner)
 
 
-@dataclass(frozen=True)
-class RerunRunnerFactory:
-    """A picklable ``factory(cfg) -> EpisodeRunner`` whose runner streams every episode to ``target``."""
-
-    target: RerunTarget
-
-    def __call__(self, cfg: Any) -> Any:
-        from aecnav_cli.episode.runner import EpisodeRunner
-
-        runner = EpisodeRunner(cfg)
-        runner.step_sink = RerunSinkFactory(self.target)
-        return runner
-
-
 def make_target(view: str | None, rrd: Path | None, *, n_episodes: int | None = None) -> RerunTarget | None:
     """Check the ``--view``/``--rrd`` options, start the viewer when asked, and return the target (None: neither).
 
@@ -325,15 +311,6 @@ def replay_to_rerun(log_path: Path, target: RerunTarget) -> Path | None:
     finally:
         out = stream.close()
     return out
-
-
-def rerun_runner_factory(view: str | None, rrd: Path | None, cfg: Any) -> RerunRunnerFactory | None:
-    """The runner factory ``aecnav run`` uses for ``--view``/``--rrd`` (None when neither is given)."""
-    if view is None and rrd is None:
-        return None
-    n = getattr(getattr(cfg, "run", None), "episodes", None)
-    target = make_target(view, Path(rrd) if rrd is not None else None, n_episodes=n)
-    return RerunRunnerFactory(target) if target is not None else None
 
 
 def recordings_note(out_dir: Path, rrd: Path | None = None) -> str:

@@ -1,5 +1,6 @@
-"""The drawing of imports: no backend (``plugins/``) imports the benchmark runner (``aecnav_cli/bench``),
-and the method (``aecnav_cli/nav``) and the datasets import no backend.
+"""The drawing of imports: no backend (``plugins/``) imports the benchmark (``aecnav_cli/bench``) or the
+episode loop (``aecnav_cli/episode``), the method (``aecnav_cli/nav``) and the datasets import no backend,
+and recordings and views (``aecnav_cli/viz``) import neither the loop that calls them nor the benchmark.
 
 Walks the AST of every module, so imports inside functions (the lazy ones) count too, and so do
 ``importlib.import_module("...")`` calls with a literal name.
@@ -64,6 +65,11 @@ def test_the_walker_sees_every_form_of_import():
     ("plugins", "aecnav_plugins", ("aecnav_cli.bench",)),
     ("aecnav_cli/datasets", "aecnav_cli.datasets", ("aecnav_cli.bench", "aecnav_plugins")),
     ("aecnav_cli/nav", "aecnav_cli.nav", ("aecnav_cli.bench", "aecnav_plugins")),
+    # the episode loop is below the benchmark, the recorder, the rerun view and the commands that drive it
+    ("plugins", "aecnav_plugins", ("aecnav_cli.episode", "aecnav_cli.commands")),
+    ("aecnav_cli/viz", "aecnav_cli.viz", ("aecnav_cli.bench", "aecnav_cli.episode", "aecnav_cli.commands")),
+    ("aecnav_cli/episode", "aecnav_cli.episode", ("aecnav_cli.bench", "aecnav_cli.commands")),
+    ("aecnav_cli/bench", "aecnav_cli.bench", ("aecnav_cli.commands",)),
 ])
 def test_layers(folder, package, forbidden):
     assert (ROOT / folder).is_dir()
