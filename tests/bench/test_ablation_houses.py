@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from aecnav_cli.bench.ablate import MIN_HOUSES, house_warning
 from aecnav_cli.episode.runner import select_episodes
 from aecnav_cli.kinds import EpisodeSpec
@@ -52,6 +54,7 @@ def test_aecnav_ablate_on_four_episodes_of_one_house_warns_in_the_terminal_and_t
     assert "warning: the 4 episodes come from 1 house" in (out / "report.html").read_text()
 
 
+@pytest.mark.slow
 def test_spread_houses_gives_the_default_set_one_house_per_episode():
     from aecnav_cli.bench.benchmark import list_episodes
     from aecnav_cli.config import load_config
