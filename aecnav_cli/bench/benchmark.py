@@ -17,7 +17,7 @@ import yaml
 from aecnav_cli.bench import results as R
 from aecnav_cli.bench.executors import LocalPool, Outputs, RunnerFactory, execute
 from aecnav_cli.bench.lock import FolderLock
-from aecnav_cli.bench.runner import EpisodeRunner
+from aecnav_cli.episode.runner import EpisodeRunner, select_episodes
 from aecnav_cli.bench.summary import write_summary
 from aecnav_cli.errors import AecnavError, results_io_error
 from aecnav_cli.kinds import EpisodeSpec
@@ -28,9 +28,9 @@ counts the episodes a resume found already finished), then once per finished epi
 
 
 def list_episodes(cfg: Any, registry: Any = None) -> list[EpisodeSpec]:
-    """The first ``run.episodes`` of the world's episode set, building only the world."""
+    """The run's episodes of the world's set (``runner.select_episodes``), building only the world."""
     if registry is None:
-        from aecnav_cli.plugins import get_registry
+        from aecnav_cli.registry import get_registry
 
         registry = get_registry()
     try:
@@ -42,8 +42,7 @@ def list_episodes(cfg: Any, registry: Any = None) -> list[EpisodeSpec]:
     except ValueError as exc:  # settings in range that still leave no world (an agent too big for every house)
         raise AecnavError(f"{cfg.world_kind} {cfg.world.type} cannot make its episodes with these settings: "
                           f"{' '.join(str(exc).split())[:300]}; check them with aecnav config show --explain") from exc
-    n = cfg.run.episodes
-    return specs[:n] if n is not None else specs
+    return select_episodes(specs, cfg.run.episodes, cfg.run.spread_houses)
 
 
 def check_episode_list(specs: list[EpisodeSpec], cfg: Any) -> None:
@@ -95,7 +94,7 @@ def prepare_dir(cfg: Any, out_dir: Path, *, resume: bool, registry: Any = None) 
     out_dir.mkdir(parents=True, exist_ok=True)
     R.atomic_write_text(out_dir / R.CONFIG_FILE, yaml.safe_dump(cfg.to_data(), sort_keys=False))
     try:
-        from aecnav_cli.plugins import get_registry
+        from aecnav_cli.registry import get_registry
 
         versions = (registry or get_registry()).versions_used(cfg)
     except Exception as exc:  # versions are a record, not a reason to refuse a run
@@ -129,7 +128,7 @@ def run_benchmark(
     may be None to use the folder's config, else it must agree with it (``run.workers``/executor may
     differ). ``retry_errors`` (with ``resume``): also rerun the episodes recorded as errors; their new
     lines supersede the old. ``record_frames``: a ``.npz`` file (one episode) or a folder
-    (``<episode_id>.npz`` each), format in :class:`aecnav_cli.bench.runner._FrameRecorder`.
+    (``<episode_id>.npz`` each), format in :class:`aecnav_cli.episode.runner._FrameRecorder`.
     ``registry``/``runner_factory``: the plugin registry and ``factory(cfg) -> EpisodeRunner`` to use
     (tests inject fakes; the factory must be picklable for worker processes; a registry without a
     factory runs the episodes in this process, unisolated, as a registry cannot be sent to one).
@@ -319,6 +318,10 @@ def _num(x: float | None, fmt: str = "{:.2f}") -> str:
     return "-" if x is None else fmt.format(x)
 
 
+COMPILE_SHOWN_S = 0.05
+"""The summary table names the compile time from this many seconds on."""
+
+
 def format_summary_table(summary: dict, title: str = "Benchmark summary"):
     """A rich Table of a summary (SR, SPL and soft SPL in percent, like the paper)."""
     from rich.table import Table
@@ -340,6 +343,8 @@ def format_summary_table(summary: dict, title: str = "Benchmark summary"):
         ("method ms / step", _num(summary.get("ms_per_step"), "{:.1f}")),
         ("gate skip rate (%)", _pct(summary.get("gate_skip_rate"))),
     ]
+    if (summary.get("compile_s") or 0.0) >= COMPILE_SHOWN_S:
+        rows.append(("compiling kernels (s, first run; not in the figures above)", _num(summary["compile_s"], "{:.1f}")))
     for name, st in (summary.get("stages") or {}).items():
         rows.append((f"  {name} ms (median / p95)", f"{_num(st.get('median_ms'), '{:.1f}')} / {_num(st.get('p95_ms'), '{:.1f}')}"))
     for cause, count in (summary.get("failure_causes") or {}).items():

@@ -46,7 +46,7 @@ def _load(config: Optional[Path], overrides: list[str]):
 def resolve_robot_target(name: str, oracle: bool) -> str:
     """The goal category for ``--target``: strict against the emulator's categories with the oracle
     perception (it only knows those), open-vocabulary otherwise (known names are normalised)."""
-    from aecnav_cli.targets import normalize_target, resolve_target
+    from aecnav_cli.config.targets import normalize_target, resolve_target
     from aecnav_plugins.sims.procedural.objects import CATEGORIES
 
     if oracle:
@@ -79,7 +79,7 @@ def go2(
 ) -> None:
     """Find TARGET with the robot in real time; exit 0 only when it stopped at the target."""
     from aecnav_cli.bench.benchmark import default_out_dir
-    from aecnav_cli.userfiles import atomic_write_text
+    from aecnav_cli.files.userfiles import atomic_write_text
 
     if target is None and not clear_estop:
         raise AecnavError("give --target, e.g. --target 'coffee machine'")
@@ -101,7 +101,7 @@ def go2(
     settings = cfg.robot.settings
     if token:  # the backend reads it from there; it is never written to config.yaml
         os.environ[getattr(settings, "token_env", "AECNAV_ROBOT_TOKEN")] = token
-    from aecnav_cli.plugins import get_registry
+    from aecnav_cli.registry import get_registry
 
     probe = get_registry().create("robot", cfg.robot)  # fail fast (wrong token, no bridge) before the models load
     try:
@@ -131,8 +131,8 @@ def _drive(cfg, out_dir: Path, goal: str, panel: bool) -> int:
     from rich.live import Live
 
     from aecnav_cli.bench.results import append_jsonl
-    from aecnav_cli.bench.runner import EpisodeRunner, _default_agent_factory
-    from aecnav_cli.robot_panel import PanelAgent, link_line
+    from aecnav_cli.episode.runner import EpisodeRunner, _default_agent_factory
+    from aecnav_cli.commands.robot_panel import PanelAgent, link_line
 
     holder: dict = {}
     live = Live(console=console, refresh_per_second=8, transient=False) if panel else None
@@ -158,7 +158,7 @@ def _drive(cfg, out_dir: Path, goal: str, panel: bool) -> int:
             result = runner.run(spec, recording_dir=recordings)
         finally:
             if live is not None:
-                live.stop()
+                stop_live(live)
     except KeyboardInterrupt:
         stopped = _stop(world)
         console.print(f"interrupted: robot {'stopped' if stopped else 'stop sent (no confirmation: the bridge stops on the link drop)'}")
@@ -192,6 +192,14 @@ def _drive(cfg, out_dir: Path, goal: str, panel: bool) -> int:
     console.print(link, highlight=False)
     console.print(f"run: {out_dir}/episodes.jsonl" + (f", replay: aecnav replay {recordings}/{spec.episode_id}" if recordings else ""))
     return 0 if at_target else 1
+
+
+def stop_live(live) -> None:
+    """Stop the live panel and end its last line: rich ends it only on a terminal, so piped output
+    would glue the next line to the panel's last ("bridge IDLE/WP_REACHEDstopped at the target")."""
+    live.stop()
+    if not live.console.is_terminal:
+        live.console.line()
 
 
 def _stop(world) -> bool:
@@ -271,7 +279,8 @@ def bridge(
 
     def ready(bound: int) -> None:
         scheme = "wss" if ssl else "ws"
-        what = (f"emulated go2 (seed {seed}, goal {robot.goal})" if emulate else
+        what = (f"emulated go2 (seed {seed}; the client's target chooses the episode, {robot.goal!r} until one asks)"
+                if emulate else
                 f"the DDS-level go2 (goal {robot.goal}) through the hardware adapters" if camera_emulator else "go2")
         print(f"bridge ready: {scheme}://{host}:{bound} serving {what}", flush=True)
 

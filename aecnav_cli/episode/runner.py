@@ -23,6 +23,11 @@ Failure causes, decided once the episode ended, first match wins:
 Two more causes come from the executor, for an episode that never returned a result (its record
 carries ``error`` too): ``timeout`` (past ``run.episode_timeout_s``) and ``crashed`` (its worker
 process died; ``signal`` names how). See :mod:`aecnav_cli.bench.workers`.
+
+Compilation: ``compile_s`` is the time numba spent compiling kernels during the episode (part of
+``wall_s``; a process's first episodes on a machine with no kernel cache), ``compile_method_s`` the
+part of it inside ``agent.step`` (so inside the method's stages of ``stage_ms``); the summary takes
+both out of its per-episode and per-step figures and reports them apart.
 """
 
 from __future__ import annotations
@@ -34,10 +39,12 @@ import time
 import traceback
 import zlib
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from aecnav_cli.episode.compile_clock import compile_seconds
+from aecnav_cli.episode.observers import ObserverFactory, StepObserver, close_all, recorder
 from aecnav_cli.kinds import Action, EpisodeSpec, Observation
 
 STAGES = ("sensing", "perception", "evidence", "mapping", "planning", "scheduling")
@@ -68,6 +75,20 @@ def stage_stats(samples_ms: list[float]) -> dict[str, float]:
         "sum": round(float(arr.sum()), 4),
         "n": int(arr.size),
     }
+
+
+def select_episodes(specs: list[EpisodeSpec], n: int | None, spread_houses: bool = False) -> list[EpisodeSpec]:
+    """The episodes a run takes from the world's set: the first ``n`` (all when None), or with
+    ``spread_houses`` the first ``n`` of a round-robin over the houses (scene ids in order of first
+    appearance; each house's episodes in the set's order). Either order is fixed, so raising ``n``
+    extends a run."""
+    if spread_houses:
+        by_house: dict[str, list[EpisodeSpec]] = {}
+        for s in specs:
+            by_house.setdefault(str(s.scene_id), []).append(s)
+        queues = list(by_house.values())
+        specs = [q[i] for i in range(max((len(q) for q in queues), default=0)) for q in queues if i < len(q)]
+    return list(specs[:n]) if n is not None else list(specs)
 
 
 def _seed_globals(seed: int) -> None:
@@ -110,7 +131,7 @@ class _ScoreTap:
         return getattr(self._encoder, name)
 
 
-from aecnav_cli.bench.framefile import FrameFileWriter as _FrameRecorder  # noqa: E402  (streams to disk; format there)
+from aecnav_cli.episode.framefile import FrameFileWriter as _FrameRecorder  # noqa: E402  (streams to disk; format there)
 
 
 def _goal_pixels(obs: Observation, goal: str) -> int:
@@ -145,7 +166,7 @@ class EpisodeRunner:
     def __init__(self, cfg: Any, *, registry: Any = None, agent_factory: AgentFactory | None = None,
                  shared: dict[str, Any] | None = None) -> None:
         if registry is None:
-            from aecnav_cli.plugins import get_registry
+            from aecnav_cli.registry import get_registry
 
             registry = get_registry()
         self.cfg = cfg
@@ -157,17 +178,16 @@ class EpisodeRunner:
         self._tap = _ScoreTap(self.encoder)
         self.agent = (agent_factory or _default_agent_factory)(cfg.nav, self._tap, self.detector)
         self._episodes: list[EpisodeSpec] | None = None
-        self.step_sink: Callable[[EpisodeSpec, Any], Any] | None = None
-        """``step_sink(spec, recorder_or_None) -> sink``: one more per-step observer (the rerun view), called like the recorder."""
+        self.step_sink: ObserverFactory | None = None
+        """One more observer for every episode this runner runs (the rerun view): ``step_sink(spec, recorder_or_None)``
+        (:mod:`aecnav_cli.episode.observers`); it stands in for the recorder, which it is given to forward to."""
 
     # -- episodes ---------------------------------------------------------------------------
 
     def episodes(self) -> list[EpisodeSpec]:
-        """The first ``run.episodes`` of the world's episode set (all when it is null)."""
+        """The run's episodes of the world's set (:func:`select_episodes` by ``run.episodes`` and ``run.spread_houses``)."""
         if self._episodes is None:
-            specs = list(self.world.episodes())
-            n = self.cfg.run.episodes
-            self._episodes = specs[:n] if n is not None else specs
+            self._episodes = select_episodes(list(self.world.episodes()), self.cfg.run.episodes, self.cfg.run.spread_houses)
             ids = [s.episode_id for s in self._episodes]
             if len(set(ids)) != len(ids):
                 from collections import Counter
@@ -180,21 +200,24 @@ class EpisodeRunner:
                                   f"{shown}; results are keyed by id, so give every episode its own id")
         return self._episodes
 
-    def run(self, spec: EpisodeSpec, record_frames: Path | None = None, recording_dir: Path | None = None) -> dict[str, Any]:
+    def run(self, spec: EpisodeSpec, record_frames: Path | None = None, recording_dir: Path | None = None, *,
+            observers: Sequence[StepObserver] = (), max_steps: int | None = None) -> dict[str, Any]:
         """Run one episode; never raises for an episode that fails (the result records the error).
 
         record_frames: write the episode's frames to this ``.npz`` (format: :class:`_FrameRecorder`).
         recording_dir: write the step log and video (docs/recordings.md) under this folder; the
-        recorder's time counts in ``wall_s`` but in no stage.
+        recorder's time counts in ``wall_s`` but in no stage. observers: more observers of this
+        episode (:mod:`aecnav_cli.episode.observers`), called after the recorder and closed at the
+        end. max_steps: a shorter step budget than ``nav.control.max_steps`` (a recording cut short).
         """
         seed = episode_seed(self.cfg.run.seed, spec.episode_id)
         result: dict[str, Any] = {
             "episode_id": spec.episode_id, "scene_id": spec.scene_id,
             "object_category": spec.object_category, "seed": seed,
         }
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), compile_seconds()
         try:
-            result.update(self._run(spec, seed, record_frames, recording_dir))
+            result.update(self._run(spec, seed, record_frames, recording_dir, list(observers), max_steps))
             result["error"] = None
         except Exception as exc:  # an episode that raises is recorded and the run goes on
             result.update(
@@ -203,9 +226,11 @@ class EpisodeRunner:
                 error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc(),
             )
         result["wall_s"] = round(time.perf_counter() - t0, 4)
+        result["compile_s"] = round(compile_seconds() - c0, 4)  # inside wall_s; the summary reports it apart
         return result
 
-    def _run(self, spec: EpisodeSpec, seed: int, record_frames: Path | None, recording_dir: Path | None) -> dict[str, Any]:
+    def _run(self, spec: EpisodeSpec, seed: int, record_frames: Path | None, recording_dir: Path | None,
+             observers: list[StepObserver], max_steps: int | None) -> dict[str, Any]:
         agent = self.agent
         _seed_globals(seed)
         sensing: list[float] = []
@@ -217,18 +242,14 @@ class EpisodeRunner:
         gate = getattr(agent, "gate", None)
         gate0 = (getattr(gate, "calls", 0), getattr(gate, "skips", 0), getattr(gate, "capped", 0))
         frames = _FrameRecorder(Path(record_frames)) if record_frames is not None else None
-        steplog = None
-        if recording_dir is not None:
-            from aecnav_cli.viz.recorder import EpisodeRecorder  # cv2, imageio: only when recording
-
-            steplog = EpisodeRecorder(Path(recording_dir), spec.episode_id)
+        steplog = recorder(Path(recording_dir), spec.episode_id) if recording_dir is not None else None
         if self.step_sink is not None:
             steplog = self.step_sink(spec, steplog)  # it forwards each step to the recorder, if any
+        watchers = ([steplog] if steplog is not None else []) + observers
         try:
-            loop = self._loop(spec, obs, sensing, frames, steplog)
+            loop = self._loop(spec, obs, sensing, frames, watchers, max_steps)
         finally:
-            if steplog is not None:
-                steplog.close()
+            close_all(watchers)
         metrics = dict(self.world.metrics())
         stage_ms = {"sensing": stage_stats(sensing)}
         for name, values in _timings(agent).items():
@@ -240,8 +261,9 @@ class EpisodeRunner:
         success = bool(metrics.get("success", False))
         return {
             "success": success,
-            "spl": float(metrics.get("spl", 0.0)),
-            "soft_spl": float(metrics.get("soft_spl", 0.0)),
+            # a world without geodesic distances (a real robot) reports no SPL: unknown, not 0
+            "spl": _maybe_float(metrics.get("spl")),
+            "soft_spl": _maybe_float(metrics.get("soft_spl")),
             "distance_to_goal": _maybe_float(metrics.get("distance_to_goal")),
             "steps": loop["steps"],
             "path_length": _maybe_float(metrics.get("path_length")),
@@ -254,6 +276,7 @@ class EpisodeRunner:
             "committed": loop["committed"],
             "last_reason": reason or None,
             "stage_ms": stage_ms,
+            "compile_method_s": round(loop["compile_method_s"], 4),  # inside the method's stages of stage_ms
             "gate_calls": int(getattr(gate, "calls", 0)) - gate0[0],
             "gate_skips": int(getattr(gate, "skips", 0)) - gate0[1],
             "detections_capped": int(getattr(gate, "capped", 0)) - gate0[2],  # nav.perception.MAX_DETECTIONS_PER_FRAME
@@ -264,26 +287,29 @@ class EpisodeRunner:
         }
 
     def _loop(self, spec: EpisodeSpec, obs: Observation, sensing: list[float],
-              frames: _FrameRecorder | None, steplog: Any) -> dict[str, Any]:
+              frames: _FrameRecorder | None, watchers: list[StepObserver], budget: int | None = None) -> dict[str, Any]:
         """Step until STOP or the budget; the runner's bookkeeping beside the agent's decisions."""
         agent, world = self.agent, self.world
-        max_steps = int(self.cfg.nav.control.max_steps)
+        max_steps = int(self.cfg.nav.control.max_steps if budget is None else budget)
         evidence = getattr(agent, "evidence", None)
-        goals_xy = world.goal_positions() if steplog is not None and hasattr(world, "goal_positions") else None
+        goals_xy = world.goal_positions() if watchers and hasattr(world, "goal_positions") else None
         min_px = max(1, int(MIN_TARGET_FRACTION * obs.depth_m.shape[0] * obs.depth_m.shape[1]))
         out: dict[str, Any] = {"steps": 0, "stopped": False, "saw_target": False, "first_seen_step": None,
-                               "committed": False, "positions": []}
+                               "committed": False, "positions": [], "compile_method_s": 0.0}
         while out["steps"] < max_steps:
             step = out["steps"]
             if not out["saw_target"] and _goal_pixels(obs, spec.object_category) >= min_px:
                 out["saw_target"], out["first_seen_step"] = True, step
             out["positions"].append(obs.position_xy)
+            c0 = compile_seconds()
             action = agent.step(obs)
+            out["compile_method_s"] += compile_seconds() - c0
             if frames is not None:
                 frames.add(obs, self._tap.last_scene_score)
-            if steplog is not None:
+            if watchers:
                 step_ms = {"sensing": sensing[-1], **_last_step_ms(agent)}
-                steplog.add_step(step, obs, agent, action, step_ms, goals_xy)
+                for watcher in watchers:
+                    watcher.add_step(step, obs, agent, action, step_ms, goals_xy)
             if not out["committed"] and evidence is not None and evidence.committed() is not None:
                 out["committed"] = True
             out["steps"] = step + 1

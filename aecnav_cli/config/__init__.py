@@ -18,8 +18,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from aecnav_cli.bounds import NAMED, out_of_range
 from aecnav_cli.errors import ConfigError
 from aecnav_cli.nav.params import NavConfig
-from aecnav_cli.plugins import Registry, get_registry, suggest
-from aecnav_cli.safeyaml import load_yaml_text, one_line, read_yaml_file, short_repr
+from aecnav_cli.registry import Registry, get_registry, suggest
+from aecnav_cli.files.safeyaml import load_yaml_text, one_line, read_yaml_file, short_repr
 
 BACKEND_SECTIONS = {"sim": "sim", "robot": "robot", "encoder": "encoder", "detector": "detector"}
 SECTIONS = ("sim", "robot", "encoder", "detector", "nav", "run")
@@ -31,6 +31,9 @@ class RunSection(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     episodes: int | None = Field(None, ge=1, description="run the first N episodes of the world's set; null = all")
+    spread_houses: bool = Field(False, description="take the episodes round-robin over the houses (scene ids), in the "
+                                "set's order, so a small run covers as many houses as it has episodes; false = the "
+                                "set's order (its first episodes may all be in one house)")
     workers: int = Field(default_factory=lambda: min(os.cpu_count() or 1, int(NAMED["workers"][0])), ge=1,
                          description="parallel worker processes (default: the number of cores)")
     executor: Literal["local", "ray"] = Field("local", description="local worker processes, or a Ray cluster")
@@ -223,7 +226,7 @@ def apply_overrides_to_data(data: dict[str, Any], overrides: Iterable[str]) -> d
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
-    """A config file's top-level mapping, read within :mod:`aecnav_cli.safeyaml`'s size and alias limits."""
+    """A config file's top-level mapping, read within :mod:`aecnav_cli.files.safeyaml`'s size and alias limits."""
     path = Path(path)
     data = read_yaml_file(path, "config file") or {}
     if not isinstance(data, dict):

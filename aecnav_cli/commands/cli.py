@@ -72,7 +72,7 @@ def plugins(
     options: bool = typer.Option(False, "--options", help="also list each backend's settings"),
 ) -> None:
     """List the installed plugins and the backends they register."""
-    from aecnav_cli.plugins import get_registry
+    from aecnav_cli.registry import get_registry
 
     registry = get_registry()
     rows = []
@@ -117,6 +117,12 @@ def plugins(
     if as_json:
         sys.stdout.write(json.dumps(rows, indent=2) + "\n")
         return
+    if console.width < WIDE_TABLE_COLUMNS:  # a seven-column table wraps every cell: one block per backend instead
+        for line in plugin_lines(rows, console.width):
+            console.print(escape(line), highlight=False, soft_wrap=True)
+        if options:
+            _print_options(rows)
+        return
     table = Table(title="AECNav backends")
     for col in ("kind", "name", "distribution", "version", "status", "ready", "description"):
         table.add_column(col, overflow="fold")
@@ -128,20 +134,32 @@ def plugins(
         table.add_row(*cells, style=style)  # the console parses no markup: "[radio]" is text
     console.print(table)
     if options:
-        for row in rows:
-            if "options" not in row:
-                continue
-            sub = Table(title=f"{row['kind']} {row['name']}: settings")
-            for col in ("field", "type", "default", "description"):
-                sub.add_column(col, overflow="fold")
-            for name, opt in row["options"].items():
-                sub.add_row(name, opt["type"], json.dumps(opt["default"]), opt["description"] or "")
-            console.print(sub)
+        _print_options(rows)
+
+
+def _print_options(rows: list[dict]) -> None:
+    """Each backend's settings: a table per backend, or a block per field in a narrow terminal."""
+    for row in rows:
+        if "options" not in row:
+            continue
+        if console.width < WIDE_TABLE_COLUMNS:
+            for line in option_lines(row, console.width):
+                console.print(escape(line), highlight=False, soft_wrap=True)
+            continue
+        sub = Table(title=f"{row['kind']} {row['name']}: settings")
+        for col in ("field", "type", "default", "description"):
+            sub.add_column(col, overflow="fold")
+        for name, opt in row["options"].items():
+            sub.add_row(*(escape(c) for c in (name, opt["type"], json.dumps(opt["default"]), opt["description"] or "")))
+        console.print(sub)
+
+
+from aecnav_cli.commands.plugin_listing import WIDE_TABLE_COLUMNS, option_lines, plugin_lines  # noqa: E402
 
 
 def _type_name(annotation, metadata=(), name=None, field=None) -> str:
     from aecnav_cli.bounds import added_range
-    from aecnav_cli.plugin_types import type_name
+    from aecnav_cli.registry.types import type_name
 
     added = added_range(name, field) if name is not None else ""  # the sane range where the model sets none
     return type_name(annotation, metadata) + (f", {added}" if added else "")
@@ -166,7 +184,7 @@ def config_show(config: Path = typer.Argument(..., help="a run config YAML file"
 
     cfg = load_config(config, overrides or [])
     if explain:
-        from aecnav_cli.explain import explain_yaml
+        from aecnav_cli.commands.explain import explain_yaml
 
         sys.stdout.write(explain_yaml(cfg))
         return
@@ -214,6 +232,8 @@ def check(
     report = check_backend(kind, name, settings)
     for line in report.passed:
         console.print(_tagged("ok  ", "green", line), highlight=False)
+    for line in report.warnings:
+        console.print(_tagged("WARN", "yellow", line), highlight=False)
     for line in report.failed:
         console.print(_tagged("FAIL", "red", line), highlight=False)
     if report.failed:
@@ -236,7 +256,7 @@ def run(
     target: Optional[str] = typer.Option(None, "--target", help="what to find, in plain words ('coffee machine'): only episodes of that category"),
     retry_errors: bool = typer.Option(False, "--retry-errors", help="with --resume: also rerun the episodes that ended in an error (timeout, crash, exception)"),
     trust_remote_code: bool = TrustOption,
-    view: Optional[str] = typer.Option(None, "--view", help="stream every episode live to a viewer: 'rerun' (pip install 'aecnav[viz]')"),
+    view: Optional[str] = typer.Option(None, "--view", help="stream every episode live to a viewer: 'rerun' (pip install 'aecnav\\[viz]')"),
     rrd: Optional[Path] = typer.Option(None, "--rrd", help="save every episode as a rerun recording: FILE.rrd (one episode) or a folder"),
 ) -> None:
     """Run the configured episodes and print SR, SPL, soft SPL, DTG, steps, latency per stage, failure causes.
@@ -278,14 +298,15 @@ def run(
     if target is not None:
         if resume is not None:
             raise AecnavError("--target starts a new run; --resume DIR continues one with the target it was started with")
-        from aecnav_cli.targets import config_with_target
+        from aecnav_cli.config.targets import config_with_target
 
         cfg = config_with_target(cfg, target)
     if trust_remote_code:  # a resume keeps its saved config as it was: the flag then only allows, for this process
         from aecnav_cli.trust import grant
 
         cfg = grant(cfg if resume is None else None) or cfg
-    from aecnav_cli.viz.rerun_view import recordings_note, rerun_runner_factory
+    from aecnav_cli.bench.views import rerun_runner_factory
+    from aecnav_cli.viz.rerun_view import recordings_note
 
     factory = rerun_runner_factory(view, rrd, cfg)  # None without --view/--rrd
     try:
@@ -319,7 +340,7 @@ def find(
     """Short for `aecnav run --target TARGET`, on the default config unless --config names another."""
     import inspect
 
-    from aecnav_cli.targets import default_config_path
+    from aecnav_cli.config.targets import default_config_path
 
     defaults = {k: getattr(p.default, "default", p.default) for k, p in inspect.signature(run).parameters.items()}
     run(**{**defaults, "config": config or default_config_path(), "overrides": overrides, "episodes": episodes, "out": out,
@@ -333,6 +354,8 @@ def ablate(
     overrides: Optional[List[str]] = SetOption,
     episodes: Optional[int] = typer.Option(None, "--episodes", "-n", help="episodes per variant"),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="ablation folder (default: results/ablate-<timestamp>); rerun to resume"),
+    spread_houses: bool = typer.Option(False, "--spread-houses", help="take the episodes round-robin over the houses "
+                                       "(run.spread_houses=true): a small subset the intervals can use"),
     trust_remote_code: bool = TrustOption,
 ) -> None:
     """Run every variant of a grid on the same episodes; write table.md, table.csv (and a lambda heatmap)."""
@@ -341,10 +364,10 @@ def ablate(
     from aecnav_cli.bench.progress import ablation_progress
     from aecnav_cli.config import load_config
 
-    from aecnav_cli.safeyaml import read_yaml_file
+    from aecnav_cli.files.safeyaml import read_yaml_file
 
     read_yaml_file(grid, "grid file")  # size, nesting and alias limits before the grid is parsed
-    cfg = load_config(config, overrides or [])
+    cfg = load_config(config, [*(overrides or []), *(["run.spread_houses=true"] if spread_houses else [])])
     if trust_remote_code:
         from aecnav_cli.trust import grant
 
@@ -356,6 +379,11 @@ def ablate(
         table = run_ablation(cfg, grid, episodes=episodes, out_dir=out, progress=progress)
     console.print(Path(table).read_text())
     console.print(f"tables: {table}, {Path(table).with_suffix('.csv')}")
+    from aecnav_cli.bench.ablate import ablation_rows, house_warning
+
+    warn = house_warning(ablation_rows(Path(out)))
+    if warn:
+        console.print(f"[bold yellow]{warn}[/]")
 
 
 @app.command()
@@ -404,7 +432,7 @@ def sim_preview(
 ) -> None:
     """Render the start view and the plan of a procedural house with its first episode."""
     from aecnav_cli.config import _validate, parse_override
-    from aecnav_cli.plugins import get_registry
+    from aecnav_cli.registry import get_registry
 
     spec = get_registry().get("sim", "procedural")
     fields = {}
@@ -434,7 +462,7 @@ def sim_export(
 ) -> None:
     """Write the embedded houses and their episodes in Habitat's format (docs/benchmarks.md: any Habitat method can run them)."""
     from aecnav_cli.config import _validate, parse_override
-    from aecnav_cli.plugins import get_registry
+    from aecnav_cli.registry import get_registry
 
     if fmt != "habitat":
         raise AecnavError(f"--format {fmt!r}: the only export format is 'habitat'")
@@ -456,9 +484,9 @@ def sim_export(
         console.print(f"note: {note}", highlight=False)
 
 
-# --- robot (aecnav_cli/robot_cli.py) -------------------------------------------------------------
+# --- robot (aecnav_cli/commands/robot.py) -------------------------------------------------------------
 
-from aecnav_cli.robot_cli import robot_app  # noqa: E402  (typer and rich only)
+from aecnav_cli.commands.robot import robot_app  # noqa: E402  (typer and rich only)
 app.add_typer(robot_app, name="robot")
 
 # --- confusers ---------------------------------------------------------------------------------
@@ -484,7 +512,7 @@ def confusers_generate(
     """Ask an LLM for up to three visually similar categories per target and merge them into the cache."""
     import os
 
-    from aecnav_cli.confusers_llm import generate_confusers, merge_generated
+    from aecnav_cli.commands.confusers_llm import generate_confusers, merge_generated
 
     if provider != "openai-compatible":
         raise AecnavError(f"--provider {provider}: unknown; use 'openai-compatible' (any endpoint with /chat/completions)")
