@@ -124,7 +124,7 @@ def smoke(device: str, frames: int = 3) -> dict[str, Any]:
 def table_vii(enc: Any, det: Any, steps: int = 30, width: int = 640, height: int = 480) -> dict[str, Any]:
     """The whole per-step split (paper Table VII) of one procedural-world episode of at most ``steps``
     steps, the agent using ``enc`` and ``det``: median ms of each stage, and the number of steps."""
-    from aecnav_cli.bench.runner import STAGES, EpisodeRunner
+    from aecnav_cli.episode.runner import STAGES, EpisodeRunner
     from aecnav_cli.config import build_config
 
     _, _, nav = paper_settings("cpu")

@@ -168,7 +168,7 @@ class DdsGo2Process:
     def __init__(self, domain: int, state_hz: float, extra: list[str]):
         import threading
 
-        self.p = subprocess.Popen([sys.executable, "-c", "from aecnav_cli.cli import main; main()", "robot", "dds-go2",
+        self.p = subprocess.Popen([sys.executable, "-c", "from aecnav_cli.commands.cli import main; main()", "robot", "dds-go2",
                                    "--domain", str(domain), "--state-hz", str(state_hz), "--publish-truth", *extra],
                                   cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         self.events: list[dict] = []
@@ -244,7 +244,7 @@ def kill_part_at_robot(url: str, go2: DdsGo2Process, kills: int) -> dict:
 
 
 def hardware_main(args) -> None:
-    from aecnav_cli.robot_cli import _hardware
+    from aecnav_cli.commands.robot import _hardware
 
     domain = 1 + os.getpid() % 232
     go2 = DdsGo2Process(domain, args.state_hz, ["--time-scale", str(args.time_scale)])

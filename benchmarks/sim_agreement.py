@@ -106,7 +106,7 @@ def _watch_collisions(world) -> list[float]:
 def run_both(emb_cfg, hab_cfg) -> tuple[list[dict], list[dict], object, object, list[float]]:
     """AECNav on every episode in each world (in this process); the runners stay open for the frame comparison.
     Also returns how far habitat-sim moved the agent on each step that collided."""
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.episode.runner import EpisodeRunner
 
     out, runners, moved = [], [], []
     for cfg in (emb_cfg, hab_cfg):

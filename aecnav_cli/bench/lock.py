@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from aecnav_cli.errors import AecnavError
-from aecnav_cli.userfiles import open_nofollow, read_text_nofollow
+from aecnav_cli.files.userfiles import open_nofollow, read_text_nofollow
 
 LOCK_FILE = ".aecnav.lock"
 

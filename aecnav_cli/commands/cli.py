@@ -119,7 +119,7 @@ def plugins(
         return
     if console.width < WIDE_TABLE_COLUMNS:  # a seven-column table wraps every cell: one block per backend instead
         for line in plugin_lines(rows, console.width):
-            console.print(escape(line), highlight=False, soft_wrap=True)
+            console.print(line, highlight=False, soft_wrap=True)
         if options:
             _print_options(rows)
         return
@@ -144,13 +144,13 @@ def _print_options(rows: list[dict]) -> None:
             continue
         if console.width < WIDE_TABLE_COLUMNS:
             for line in option_lines(row, console.width):
-                console.print(escape(line), highlight=False, soft_wrap=True)
+                console.print(line, highlight=False, soft_wrap=True)
             continue
         sub = Table(title=f"{row['kind']} {row['name']}: settings")
         for col in ("field", "type", "default", "description"):
             sub.add_column(col, overflow="fold")
         for name, opt in row["options"].items():
-            sub.add_row(*(escape(c) for c in (name, opt["type"], json.dumps(opt["default"]), opt["description"] or "")))
+            sub.add_row(name, opt["type"], json.dumps(opt["default"]), opt["description"] or "")
         console.print(sub)
 
 

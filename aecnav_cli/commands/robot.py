@@ -394,7 +394,7 @@ def dds_go2(
             raise AecnavError(f"{flag} {value}: expected {lo:g} .. {hi:g}")
     robot = _emulator(seed, time_scale, overrides or [])
     if goal is not None:
-        from aecnav_cli.targets import normalize_target
+        from aecnav_cli.config.targets import normalize_target
 
         if not robot.set_goal(normalize_target(goal)):
             robot.close()

@@ -127,7 +127,7 @@ def read_yaml_file(path: Path, what: str = "config file", *, nofollow: bool = Fa
     """
     path = Path(path)
     if nofollow:
-        from aecnav_cli.userfiles import check_not_link
+        from aecnav_cli.files.userfiles import check_not_link
 
         check_not_link(path)
     if not path.is_file():
@@ -137,7 +137,7 @@ def read_yaml_file(path: Path, what: str = "config file", *, nofollow: bool = Fa
         if size > MAX_BYTES:
             raise ConfigError(f"{path}: {size:,} bytes, larger than the {MAX_BYTES // 1024} KiB a {what} may have; is this the right file?")
         if nofollow:
-            from aecnav_cli.userfiles import read_bytes_nofollow
+            from aecnav_cli.files.userfiles import read_bytes_nofollow
 
             raw = read_bytes_nofollow(path, MAX_BYTES + 1)
         else:

@@ -25,9 +25,9 @@ from pydantic import BaseModel
 from aecnav_cli.config import RunSection, _validate, build_config
 from aecnav_cli.datasets import read_objectnav
 from aecnav_cli.errors import AecnavError
-from aecnav_cli.explain import allowed_values
+from aecnav_cli.commands.explain import allowed_values
 from aecnav_cli.nav.params import NavConfig
-from aecnav_cli.plugins import get_registry
+from aecnav_cli.registry import get_registry
 from tests.datasets import official
 from tests.datasets.test_episode_files import flat
 
@@ -284,7 +284,7 @@ def test_config_show_explain_and_plugins_options_show_the_ranges(monkeypatch, ca
     import json
     import sys
 
-    from aecnav_cli import cli
+    from aecnav_cli.commands import cli
 
     root = Path(__file__).resolve().parents[2]
     monkeypatch.setattr(sys, "argv", ["aecnav", "config", "show", str(root / "configs" / "default.yaml"), "--explain"])

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from aecnav_cli.confusers_llm import ConfuserLLMError, check_proxy, generate_confusers
+from aecnav_cli.commands.confusers_llm import ConfuserLLMError, check_proxy, generate_confusers
 
 from .test_llm_secrets import KEY, Server, _completion
 
@@ -93,7 +93,7 @@ def test_confusers_generate_sends_nothing_to_an_http_proxy_from_the_environment(
         env[var] = f"http://127.0.0.1:{listener.port}"
     env.pop("no_proxy", None)
     env.pop("NO_PROXY", None)
-    done = subprocess.run([sys.executable, "-m", "aecnav_cli.cli", "confusers", "generate", "--targets", "chair",
+    done = subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", "confusers", "generate", "--targets", "chair",
                            "--base-url", f"http://127.0.0.1:{srv.port}/v1", "--model", "m",
                            "--cache", str(tmp_path / "c.json")],
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)

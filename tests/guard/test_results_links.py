@@ -13,7 +13,7 @@ from aecnav_cli.bench.benchmark import run_benchmark
 from aecnav_cli.bench.lock import FolderLock
 from aecnav_cli.bench.report import write_report
 from aecnav_cli.errors import AecnavError
-from aecnav_cli.userfiles import LinkRefused
+from aecnav_cli.files.userfiles import LinkRefused
 
 from tests.robustness import faults
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from aecnav_cli import cli
+from aecnav_cli.commands import cli
 from aecnav_cli.bench import results as R
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -26,7 +26,7 @@ def _main(monkeypatch, capsys, *args: str) -> tuple[int, str, str]:
 @pytest.mark.parametrize("args, shown", [
     (["config", "validate", "x[/red].yaml"], "error: x[/red].yaml: no such config file"),
     (["config", "show", DEFAULT, "--set", "nav.[/x]=1"], "error: nav.[/x]: unknown field"),
-    (["run", "-c", DEFAULT, "--target", "[/red]", "-o", "unused"], "the target '[/red]'"),
+    (["run", "-c", DEFAULT, "--target", "[/red]", "-o", "unused"], "'[/red]' is not in this world"),
 ])
 def test_markup_in_user_text_is_printed_as_written(monkeypatch, capsys, tmp_path, args, shown):
     monkeypatch.chdir(tmp_path)

@@ -8,7 +8,7 @@ import struct
 import numpy as np
 from typer.testing import CliRunner
 
-from aecnav_cli.cli import app
+from aecnav_cli.commands.cli import app
 from aecnav_cli.errors import AecnavError
 
 

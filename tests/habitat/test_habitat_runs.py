@@ -82,7 +82,7 @@ def test_aecnav_run_on_the_real_habitat_sim_on_an_exported_house(exported, tmp_p
 
     from typer.testing import CliRunner
 
-    from aecnav_cli.cli import app
+    from aecnav_cli.commands.cli import app
 
     config = Path(__file__).resolve().parents[2] / "configs" / "default.yaml"
     out = tmp_path / "run"

@@ -56,7 +56,7 @@ def test_the_export_is_what_habitat_lab_reads(exported):
 def test_aecnav_datasets_inspect_passes_on_it(exported):
     from typer.testing import CliRunner
 
-    from aecnav_cli.cli import app
+    from aecnav_cli.commands.cli import app
 
     res = CliRunner().invoke(app, ["datasets", "inspect", str(exported.episodes_file.parent.parent), "--json"])
     assert res.exit_code == 0, res.output

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-AECNAV = [sys.executable, "-c", "from aecnav_cli.cli import main; main()"]
+AECNAV = [sys.executable, "-c", "from aecnav_cli.commands.cli import main; main()"]
 TOKEN = "hardware-path-token"
 HOUSE = ["--set", "num_scenes=1", "--set", "episodes_per_scene=8", "--set", "start_geodesic_min=1.0",
          "--set", "start_geodesic_max=3.5", "--set", "goal_outside_start_room=false", "--set", "width=160",

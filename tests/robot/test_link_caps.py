@@ -26,7 +26,7 @@ from .conftest import TOKEN
 from .raw_link import RawSession
 
 ROOT = Path(__file__).resolve().parents[2]
-AECNAV = [sys.executable, "-c", "from aecnav_cli.cli import main; main()"]
+AECNAV = [sys.executable, "-c", "from aecnav_cli.commands.cli import main; main()"]
 MIB = 1024 * 1024
 CLI_TOKEN = "caps-test-token"
 """The bridge command refuses tokens under 12 characters."""
@@ -189,7 +189,7 @@ def test_version_1_dot_and_no_subprotocol_are_refused(small_bridge):
     (["--port", "70000"], "--port"), (["--port", "-1"], "--port"), (["--dds-domain", "300"], "--dds-domain"),
     (["--token", "abc"], "12"), (["--camera-file", "nowhere.db3"], "--camera-file")])
 def test_every_invalid_bridge_option_is_a_one_line_refusal(args, flag):
-    from aecnav_cli.cli import app
+    from aecnav_cli.commands.cli import app
 
     env = {"AECNAV_ROBOT_TOKEN": "long-enough-token"}
     emulate = [] if "--camera-file" in args else ["--emulate"]

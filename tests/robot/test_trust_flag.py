@@ -16,7 +16,7 @@ from pathlib import Path
 from .conftest import TOKEN
 
 ROOT = Path(__file__).resolve().parents[2]
-AECNAV = [sys.executable, "-c", "from aecnav_cli.cli import main; main()"]
+AECNAV = [sys.executable, "-c", "from aecnav_cli.commands.cli import main; main()"]
 
 
 def _go2(url: str, out: Path, torch_home: Path, *extra: str) -> subprocess.CompletedProcess:

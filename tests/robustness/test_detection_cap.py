@@ -41,7 +41,7 @@ def test_the_mask_area_cap_drops_the_lower_scored_full_frame_masks():
 
 
 def test_a_flooding_detector_costs_the_real_agent_little_and_is_counted_in_the_record():
-    from aecnav_cli.bench.runner import EpisodeRunner
+    from aecnav_cli.episode.runner import EpisodeRunner
     from aecnav_cli.config import build_config
 
     reg = faults.faulty_registry()

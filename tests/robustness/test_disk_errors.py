@@ -66,7 +66,7 @@ def _config(tmp_path: Path, n_episodes: int = 4, **sim) -> Path:
 
 
 def _cli(args: list[str], pythonpath: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "aecnav_cli.cli", *args], cwd=ROOT, capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", *args], cwd=ROOT, capture_output=True, text=True,
                           timeout=300, env={**os.environ, "PYTHONPATH": pythonpath, "COLUMNS": "200"})
 
 

@@ -44,7 +44,7 @@ def test_a_trust_refusal_in_the_workers_is_one_line_and_no_traceback(tmp_path, p
     """The refusing workers are still in their interpreter's exit (an atexit callback) when the parent stops them."""
     out = tmp_path / "run"
     env = {k: v for k, v in os.environ.items() if k != "AECNAV_TRUST_REMOTE_CODE"}
-    done = subprocess.run([sys.executable, "-m", "aecnav_cli.cli", "run", "-c", str(_config(tmp_path, needs_trust=True, atexit_sleep_s=1.0)),
+    done = subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", "run", "-c", str(_config(tmp_path, needs_trust=True, atexit_sleep_s=1.0)),
                            "-o", str(out), "-w", "3"], cwd=ROOT, capture_output=True, text=True, timeout=300,
                           env={**env, "PYTHONPATH": plugin_path})
     assert done.returncode == 2, done.stderr[-3000:]
@@ -52,7 +52,7 @@ def test_a_trust_refusal_in_the_workers_is_one_line_and_no_traceback(tmp_path, p
     assert len(lines) == 1 and "--trust-remote-code" in lines[0], done.stderr[-3000:]
     _quiet(done.stderr)
     assert not out.exists()
-    debug = subprocess.run([sys.executable, "-m", "aecnav_cli.cli", "--debug", "run", "-c", str(tmp_path / "cfg.yaml"),
+    debug = subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", "--debug", "run", "-c", str(tmp_path / "cfg.yaml"),
                             "-o", str(out), "-w", "1"], cwd=ROOT, capture_output=True, text=True, timeout=300,
                            env={**env, "PYTHONPATH": plugin_path})
     assert debug.returncode == 2 and "Traceback (most recent call last)" in debug.stderr  # asked for: shown
@@ -66,7 +66,7 @@ def test_ctrl_c_during_start_up_prints_one_line_and_no_traceback(tmp_path, plugi
     ``building``: while they build their backends (a slow model load)."""
     out = tmp_path / "run"
     cfg = _config(tmp_path, start_sleep_s=30)
-    proc = subprocess.Popen([sys.executable, "-m", "aecnav_cli.cli", "run", "-c", str(cfg), "-o", str(out), "-w", "3"],
+    proc = subprocess.Popen([sys.executable, "-m", "aecnav_cli.commands.cli", "run", "-c", str(cfg), "-o", str(out), "-w", "3"],
                             cwd=ROOT, env={**os.environ, "PYTHONPATH": plugin_path}, start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=as_foreground)
     try:
@@ -115,7 +115,7 @@ def test_a_keyboardinterrupt_raised_inside_a_backend_costs_its_episode_and_print
             "encoder": {"type": "faulty"}, "detector": {"type": "fake"}, "nav": {"control": {"max_steps": 12}}}
     cfg = tmp_path / "interrupt.yaml"
     cfg.write_text(yaml.safe_dump(data))
-    done = subprocess.run([sys.executable, "-m", "aecnav_cli.cli", "run", "-c", str(cfg), "-o", str(out), "-w", "1"],
+    done = subprocess.run([sys.executable, "-m", "aecnav_cli.commands.cli", "run", "-c", str(cfg), "-o", str(out), "-w", "1"],
                           cwd=ROOT, capture_output=True, text=True, timeout=300, env={**os.environ, "PYTHONPATH": plugin_path})
     assert done.returncode == 1, done.stderr[-3000:]
     lines = done.stderr.strip().splitlines()
