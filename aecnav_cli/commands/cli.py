@@ -158,7 +158,7 @@ from aecnav_cli.commands.plugin_listing import WIDE_TABLE_COLUMNS, option_lines,
 
 
 def _type_name(annotation, metadata=(), name=None, field=None) -> str:
-    from aecnav_cli.bounds import added_range
+    from aecnav_cli.config.bounds import added_range
     from aecnav_cli.registry.types import type_name
 
     added = added_range(name, field) if name is not None else ""  # the sane range where the model sets none

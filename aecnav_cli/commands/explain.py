@@ -52,7 +52,7 @@ def _plain(value: Any) -> Any:
 
 def allowed_values(field: FieldInfo, name: str | None = None) -> str:
     """The bounds (``ge``, ``gt``, ``le``, ``lt``) and ``Literal`` choices a field enforces, in words;
-    with the field's ``name``, also the sane range :mod:`aecnav_cli.bounds` adds where the model sets none."""
+    with the field's ``name``, also the sane range :mod:`aecnav_cli.config.bounds` adds where the model sets none."""
     parts = []
     for meta in field.metadata:
         for attr, sign in (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")):
@@ -60,7 +60,7 @@ def allowed_values(field: FieldInfo, name: str | None = None) -> str:
             if bound is not None:
                 parts.append(f"{sign} {bound}")
     if name is not None:
-        from aecnav_cli.bounds import added_range
+        from aecnav_cli.config.bounds import added_range
 
         added = added_range(name, field)
         if added:

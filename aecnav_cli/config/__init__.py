@@ -15,7 +15,7 @@ from typing import Any, Iterable, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from aecnav_cli.bounds import NAMED, out_of_range
+from aecnav_cli.config.bounds import NAMED, out_of_range
 from aecnav_cli.errors import ConfigError
 from aecnav_cli.nav.params import NavConfig
 from aecnav_cli.registry import Registry, get_registry, suggest
