@@ -123,3 +123,26 @@ def test_the_wall_cull_drops_nothing_a_pixel_sees_and_a_tilted_camera_draws_ever
         assert culled._counts.sum() == plain._counts.sum()
         assert np.mean(np.abs(a["depth_m"] - b["depth_m"]) <= 3e-3) > 0.99
         assert np.mean(a["instance_ids"] == b["instance_ids"]) > 0.99
+
+
+def test_the_rasteriser_draws_with_its_own_context_while_another_is_current():
+    """Another library in the process (habitat-sim's renderer) makes its own EGL context current; a house drawn
+    after that (new buffers, then depth and colour) must come from the rasteriser's context, not fail in the other's
+    ("cannot create buffer") or draw into it."""
+    import moderngl
+
+    house = generate_house(0, 1)
+    mesh, nav = build_mesh(house), NavGrid(house)
+    x, y = nav.to_xy(np.argwhere(nav.navigable)[0])
+    T = level_camera_pose(x, y, 0.88, 0.3)
+    first = make_renderer("raster", mesh, house.grid, 1, True)
+    want = first.render(CAM, T)
+    other = moderngl.create_standalone_context(require=330, backend="egl")  # current in this thread from now on
+    again = make_renderer("raster", mesh, house.grid, 1, True)
+    try:
+        got = again.render(CAM, T)
+        for key in ("depth_m", "instance_ids", "room_ids", "rgb"):
+            np.testing.assert_array_equal(np.asarray(got[key]), np.asarray(want[key]), err_msg=key)
+    finally:
+        again.release_buffers()
+        other.release()

@@ -17,6 +17,7 @@ rasterising in the calling thread (with 1 it hands each frame to a thread of its
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import threading
@@ -76,6 +77,19 @@ def _gl_thread() -> bool:
     """Whether the calling thread is the one this process's context is current in (a context is current in
     one thread only: another thread's frames come from the ray caster)."""
     return _CTX_THREAD.get(os.getpid()) == threading.get_ident()
+
+
+def _made_current(method):
+    """Run a GL method with this process's context made current, and the one current before restored after:
+    another library in the process (habitat-sim's renderer, say) may have made its own EGL context current in this
+    thread, and GL calls would then go to that one ("cannot create buffer")."""
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        if not _gl_thread():  # the method itself falls back to the ray caster off the context's thread
+            return method(self, *args, **kwargs)
+        with self.ctx:
+            return method(self, *args, **kwargs)
+    return wrapper
 
 
 def gl_available() -> tuple[bool, str]:
@@ -177,6 +191,7 @@ class GLRenderer(Renderer):
         self._rooms.filter = (ctx.NEAREST, ctx.NEAREST)
         self._gl_mesh = (*self._vao_geo, *self._vao_col, self._vbo_f, self._vbo_i, self._ibo, self._ubo, self._rooms)
 
+    @_made_current
     def release_buffers(self) -> None:
         """Free the per-resolution framebuffers (about 4 MB at 640 x 480) and the house's GL buffers; the next
         render makes them again."""
@@ -218,6 +233,7 @@ class GLRenderer(Renderer):
                                 [camera.depth_min_m, camera.depth_max_m, 0.0, 0.0]])  # std140: GLSL reads matrices by column
         self._ubo.write(block.astype(np.float32).tobytes())
 
+    @_made_current
     def render_deferred(self, camera: CameraIntrinsics, pose_house_from_cam: np.ndarray) -> dict:
         """`render`'s frame with its colour not drawn yet: ``rgb`` is a `GLDeferredRgb` (``.array()`` draws it).
 
@@ -273,6 +289,7 @@ class GLRenderer(Renderer):
             self._counts[:] = self._all_counts
             self._culled = False
 
+    @_made_current
     def colour(self, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> np.ndarray:
         """(H, W, 3) uint8 of the pose (R, origin): drawn over the geometry pass's depth when it holds this pose,
         else with a depth pass of its own; the ray caster's colour when called from another thread than the context's."""
