@@ -16,11 +16,12 @@ from typing import List, Optional
 
 import typer
 from rich.console import Console
+from rich.text import Text
 
 from aecnav_cli.errors import AecnavError, ConfigError
 
 robot_app = typer.Typer(help="A real Unitree Go2 over the aecnav-link WebSocket, and its bridge.", no_args_is_help=True)
-console = Console()
+console = Console(markup=False)  # targets, labels and the bridge's reasons are text, never rich markup
 DEFAULT_CONFIG = Path("configs/robots/go2.yaml")
 BUILTIN_CONFIG = {"robot": {"type": "go2"}, "encoder": {"type": "c-radio-v4"}, "detector": {"type": "sam3"}, "nav": {},
                   "run": {"seed": 0}}
@@ -184,7 +185,7 @@ def _drive(cfg, out_dir: Path, goal: str, panel: bool) -> int:
         result["decision_ms_median"] = round(float(np.median(totals)), 2)
     append_jsonl(out_dir / "episodes.jsonl", result)
     if result.get("error"):
-        console.print(f"[red]error:[/red] {result['error']}", highlight=False)
+        console.print(Text.assemble(("error:", "red"), " ", str(result["error"])), highlight=False)
     dist = result.get("distance_to_goal")
     console.print(f"{'stopped at the target' if at_target else 'did not stop at the target'}: {result.get('steps')} steps, "
                   f"{result.get('path_length') or 0:.1f} m, last reason {result.get('last_reason')!r}"

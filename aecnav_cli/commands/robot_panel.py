@@ -89,7 +89,7 @@ def render(agent: Any, action: Any, stages: dict[str, float], link: Any, target:
         clusters.add_column(col)
     for c in sorted(snap.get("clusters", []), key=lambda c: -c["belief"])[:4]:
         clusters.add_row(str(c["id"]), str(c.get("label") or "-"), f"{c['belief']:+.2f}", f"{c['score']:+.2f}",
-                         str(c["n_obs"]), "[green]committed[/green]" if c.get("committed") else "")
+                         str(c["n_obs"]), Text("committed", style="green") if c.get("committed") else "")
     goal = Text(f"goal {_fmt_xy(snap.get('goal_xy'))}   frontier {_fmt_xy(snap.get('frontier_target_xy'))}   "
                 f"gate {'open' if snap.get('gate_open') else 'shut'}  detections {snap.get('detections', 0)}")
     lat = Table(title="decision latency (ms)")
