@@ -154,8 +154,11 @@ def main() -> None:
     export_s = time.perf_counter() - t0
     common = {"encoder": {"type": "oracle"}, "detector": {"type": "oracle"}, "nav": {"control": {"max_steps": args.max_steps}},
               "run": {"workers": 1, "episodes": args.episodes, "seed": 0}}
-    emb_cfg = build_config({"sim": {"type": "procedural", **psettings.model_dump(include={"seed", "num_scenes", "episodes_per_scene",
-                                                                                         "width", "height"})}, **common})
+    # the ray caster: both worlds run in this process, and habitat-sim's frames go wrong once the rasteriser's EGL
+    # context has been current in it (tests/habitat/test_real_habitat.py); the two renderers agree (docs/houses.md)
+    emb_cfg = build_config({"sim": {"type": "procedural", "renderer": "raycast",
+                                    **psettings.model_dump(include={"seed", "num_scenes", "episodes_per_scene", "width", "height"})},
+                            **common})
     hab_cfg = build_config({"sim": {"type": "habitat", "dataset": "aecnav_procedural", "data_root": str(report.out),
                                     "width": args.width, "height": args.height}, **common})
     t1 = time.perf_counter()

@@ -240,9 +240,14 @@ def main() -> None:
     print(f"oracle encoder {result['oracle_encoder_ms_median']} ms, detector {result['oracle_detector_ms_median']} ms per frame")
     print(f"default episode set ({n_eps} episodes, {ProceduralSettings().num_scenes} houses) generated in {gen_s:.1f} s")
     if args.against == "habitat":
+        import multiprocessing
+
         from _habitat_speed import habitat_speed
 
-        result["against"] = a = habitat_speed(settings, pattern, args.steps)
+        # a process of its own: habitat-sim and the rasteriser both draw through EGL, and habitat-sim's frames go
+        # wrong once another context has been current in its process (tests/habitat/test_real_habitat.py)
+        with multiprocessing.get_context("spawn").Pool(1) as pool:
+            result["against"] = a = pool.apply(habitat_speed, (settings, pattern, args.steps))
         print(f"habitat-sim {a['habitat_sim']} on the same houses and actions ({a['sensors']}, gpu_device_id {a['gpu_device_id']}): "
               f"{a['step_ms_median']} ms/step median -> {a['steps_per_s']} steps/s; renderer start-up {a['startup_s']} s")
     elif args.against:

@@ -74,10 +74,12 @@ def test_export_refuses_a_used_folder_and_leaves_it_alone(exported, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["mine.txt"]
 
 
-def _embedded_at(exported, episode, x, y, yaw):
+def _embedded_at(exported, episode, x, y, yaw, **changes):
     from aecnav_plugins.sims.procedural.world import ProceduralWorld
 
-    world = ProceduralWorld(exported.settings)
+    # the ray caster: habitat-sim's frames in this process go wrong once the rasteriser's EGL context has been
+    # current in it (a limit of running both in one process; the two renderers agree: tests/sims/test_renderers_agree.py)
+    world = ProceduralWorld(exported.settings.model_copy(update={"renderer": "raycast", **changes}))
     spec = next(e for e in world.episodes() if e.episode_id == episode.episode_id)
     world.reset(spec, 0)
     return world, world.set_agent_pose(x, y, yaw)
@@ -106,7 +108,9 @@ def _near_a_wall(exported, episode):
     """(x, y, yaw) house frame: a navigable spot facing a wall less than 0.45 m away (found in the embedded world)."""
     from scipy import ndimage
 
-    world, _ = _embedded_at(exported, episode, episode.start_position[0], episode.start_position[1], 0.0)
+    # depth_min lowered: a wall nearer than 0.5 m reads its distance instead of 0, which a view into the
+    # distance (past depth_max, also 0) would be mistaken for
+    world, _ = _embedded_at(exported, episode, episode.start_position[0], episode.start_position[1], 0.0, depth_min=0.05)
     try:
         nav = world.scene(world._ep["spec"].scene_id).nav
         clearance = ndimage.distance_transform_edt(nav.free) * nav.cell_m
@@ -116,7 +120,7 @@ def _near_a_wall(exported, episode):
             for yaw in (0.0, math.pi / 2, math.pi, -math.pi / 2):
                 obs = world.set_agent_pose(x, y, yaw)
                 c = (REAL_H // 2, REAL_W // 2)
-                if obs.truth.instance_ids[c] == 0 and 0 < obs.depth_m[c] < 0.45 or obs.depth_m[c] == 0 and obs.truth.instance_ids[c] == 0:
+                if obs.truth.instance_ids[c] == 0 and 0 < obs.depth_m[c] < 0.45:
                     return float(x), float(y), yaw
     finally:
         world.close()

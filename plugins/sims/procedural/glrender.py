@@ -62,7 +62,9 @@ def gl_context(threads: int = 1):
     try:
         import moderngl
 
+        before = _egl_current()
         ctx = moderngl.create_standalone_context(require=330, backend="egl")
+        _egl_restore(before)  # made current by its creation: give the thread back the context it had (habitat-sim's)
     except Exception as exc:  # ImportError, no libEGL, no display device: all mean "use the ray caster"
         _FAILED.append(f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else 'no context'}")
         raise GLUnavailable(_FAILED[0]) from None
@@ -71,6 +73,31 @@ def gl_context(threads: int = 1):
     _CTX_THREAD.clear()
     _CTX_THREAD[pid] = threading.get_ident()
     return ctx
+
+
+def _egl_current():
+    """(libEGL, display, draw surface, read surface, context) current in this thread, or None where libEGL
+    cannot be read; the context is 0 when none is current."""
+    import ctypes
+
+    try:
+        egl = ctypes.CDLL("libEGL.so.1")
+    except OSError:
+        return None
+    for name in ("eglGetCurrentDisplay", "eglGetCurrentContext"):
+        getattr(egl, name).restype = ctypes.c_void_p
+    egl.eglGetCurrentSurface.restype, egl.eglGetCurrentSurface.argtypes = ctypes.c_void_p, [ctypes.c_int]
+    egl.eglMakeCurrent.restype, egl.eglMakeCurrent.argtypes = ctypes.c_uint, [ctypes.c_void_p] * 4
+    return (egl, egl.eglGetCurrentDisplay(), egl.eglGetCurrentSurface(0x3059), egl.eglGetCurrentSurface(0x305A),  # EGL_DRAW, EGL_READ
+            egl.eglGetCurrentContext())
+
+
+def _egl_restore(before) -> None:
+    """Make current again the context `_egl_current` read, if there was one: another library in the process
+    keeps drawing into the context it believes current."""
+    if before is not None and before[4]:
+        egl, display, draw, read, context = before
+        egl.eglMakeCurrent(display, draw, read, context)
 
 
 def _gl_thread() -> bool:
