@@ -10,7 +10,6 @@ same walkable floor as the embedded grid. No renderer is created: this runs in a
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
@@ -59,14 +58,9 @@ class NavmeshBaker:
 
     def geodesic(self, start_h: np.ndarray, ends_h: np.ndarray) -> float:
         """Navmesh metres from ``start_h`` (3,) to the nearest of ``ends_h`` (K, 3), Habitat frame; inf if none."""
-        if len(ends_h) == 0:
-            return math.inf
-        path = self._hsim.MultiGoalShortestPath()
-        path.requested_start = np.asarray(start_h, np.float32)
-        path.requested_ends = np.asarray(ends_h, np.float32)
-        found = self.sim.pathfinder.find_path(path)
-        d = float(path.geodesic_distance)
-        return d if found and math.isfinite(d) else math.inf
+        from aecnav_plugins.sims.habitat.rig import multi_goal_geodesic
+
+        return multi_goal_geodesic(self._hsim, self.sim.pathfinder, start_h, ends_h)
 
     def close(self) -> None:
         self.sim.close()

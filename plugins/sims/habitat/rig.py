@@ -8,7 +8,10 @@ Only habitat-sim calls are used; ``hsim`` is the imported module (or the tests' 
 
 from __future__ import annotations
 
+import math
 from typing import Any
+
+import numpy as np
 
 from aecnav_cli.kinds import Action
 from aecnav_plugins.sims.habitat.settings import HabitatSettings
@@ -64,3 +67,16 @@ def recompute_navmesh(hsim: Any, sim: Any, s: HabitatSettings) -> bool:
     nm.agent_radius, nm.agent_height = s.agent_radius, s.agent_height
     nm.agent_max_climb, nm.agent_max_slope = NAVMESH_MAX_CLIMB_M, NAVMESH_MAX_SLOPE_DEG
     return bool(sim.recompute_navmesh(sim.pathfinder, nm))
+
+
+def multi_goal_geodesic(hsim: Any, pathfinder: Any, start_h: Any, ends_h: Any) -> float:
+    """habitat-lab's ``HabitatSim.geodesic_distance``: navmesh metres from ``start_h`` (3,) to the nearest of
+    ``ends_h`` (K, 3), Habitat frame; inf when there is no end or no path."""
+    if len(ends_h) == 0:
+        return math.inf
+    path = hsim.MultiGoalShortestPath()
+    path.requested_start = np.asarray(start_h, np.float32)
+    path.requested_ends = np.asarray(ends_h, np.float32)
+    found = pathfinder.find_path(path)
+    d = float(path.geodesic_distance)
+    return d if found and math.isfinite(d) else math.inf

@@ -17,7 +17,6 @@ current goals in the episode frame, for drawing.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
@@ -139,14 +138,7 @@ class HabitatWorld(World):
 
     def _geodesic(self, position: np.ndarray, targets: np.ndarray) -> float:
         """habitat-lab's ``HabitatSim.geodesic_distance`` to the nearest of ``targets`` (V, 3), Habitat frame."""
-        if len(targets) == 0:
-            return math.inf
-        path = self._hsim.MultiGoalShortestPath()
-        path.requested_start = np.asarray(position, np.float32)
-        path.requested_ends = np.asarray(targets, np.float32)
-        found = self._sim.pathfinder.find_path(path)
-        d = float(path.geodesic_distance)
-        return d if found and math.isfinite(d) else math.inf
+        return rig.multi_goal_geodesic(self._hsim, self._sim.pathfinder, position, targets)
 
     # ---------------------------------------------------------------- episode
     def reset(self, episode: EpisodeSpec, seed: int) -> Observation:
