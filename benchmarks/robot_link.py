@@ -140,14 +140,21 @@ def decision_part(robot, decisions: int) -> dict:
             "steps_per_s": round(result["steps"] / wall, 2)}
 
 
+def _moving_driver(url: str) -> subprocess.Popen:
+    """The workstation client of DRIVER, started and past its "moving" line (the one the kill tests kill)."""
+    proc = subprocess.Popen([sys.executable, "-c", DRIVER, url, TOKEN], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    if proc.stdout.readline().strip() != "moving":
+        proc.kill()
+        raise SystemExit("the driver client did not start moving the robot")
+    return proc
+
+
 def kill_part(url: str, robot, kills: int) -> dict:
     times = []
     for _ in range(kills):
-        proc = subprocess.Popen([sys.executable, "-c", DRIVER, url, TOKEN], cwd=ROOT, stdout=subprocess.PIPE,
-                                stderr=subprocess.DEVNULL, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+        proc = _moving_driver(url)
         try:
-            if proc.stdout.readline().strip() != "moving":
-                raise SystemExit("the driver client did not start moving the robot")
             while robot.commanded() == (0.0, 0.0, 0.0):
                 time.sleep(0.002)
             proc.send_signal(signal.SIGKILL)
@@ -224,11 +231,8 @@ def dds_part(sport, go2: DdsGo2Process, calls: int) -> dict:
 def kill_part_at_robot(url: str, go2: DdsGo2Process, kills: int) -> dict:
     times = []
     for _ in range(kills):
-        proc = subprocess.Popen([sys.executable, "-c", DRIVER, url, TOKEN], cwd=ROOT, stdout=subprocess.PIPE,
-                                stderr=subprocess.DEVNULL, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+        proc = _moving_driver(url)
         try:
-            if proc.stdout.readline().strip() != "moving":
-                raise SystemExit("the driver client did not start moving the robot")
             if go2.first(lambda e: e.get("api") == "Move" and e["x"] > 0, time.monotonic() - 1.0, 5.0) is None:
                 raise SystemExit("no Move reached the DDS-level Go2")
             proc.send_signal(signal.SIGKILL)
