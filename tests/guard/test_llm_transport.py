@@ -16,7 +16,7 @@ import pytest
 
 from aecnav_cli.commands.confusers_llm import ConfuserLLMError, check_proxy, generate_confusers
 
-from .test_llm_secrets import KEY, Server, _completion
+from .test_llm_secrets import KEY, Server, _completion, servers  # noqa: F401 -- servers is a fixture
 
 ROOT = Path(__file__).resolve().parents[2]
 PROXY_VARS = ("http_proxy", "HTTP_PROXY", "https_proxy", "HTTPS_PROXY", "all_proxy", "ALL_PROXY")
@@ -63,14 +63,6 @@ def listener():
     lst = Listener()
     yield lst
     lst.close()
-
-
-@pytest.fixture
-def servers():
-    made: list[Server] = []
-    yield lambda respond: made.append(Server(respond)) or made[-1]
-    for s in made:
-        s.close()
 
 
 def test_the_listener_catches_what_a_proxy_honouring_client_sends(listener, monkeypatch):
