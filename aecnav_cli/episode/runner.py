@@ -49,6 +49,9 @@ from aecnav_cli.kinds import Action, EpisodeSpec, Observation
 
 STAGES = ("sensing", "perception", "evidence", "mapping", "planning", "scheduling")
 """Per-step stages every result reports (the paper's Table VII, plus the split of perception)."""
+CLOCK_FIELDS = ("wall_s", "stage_ms", "compile_s", "compile_method_s")
+"""A result's clock readings: the fields two runs of one episode may differ in (numba compiles only
+in a process's first episodes on a machine with no kernel cache, so ``compile_s`` moves too)."""
 MIN_TARGET_FRACTION = 0.001
 """A goal instance counts as seen when it covers at least this share of a frame's pixels."""
 STUCK_WINDOW_STEPS = 50

@@ -10,11 +10,12 @@ import pytest
 from aecnav_cli.bench import results as R
 from aecnav_cli.bench.benchmark import run_benchmark
 from aecnav_cli.bench.summary import summarize
+from aecnav_cli.episode.runner import CLOCK_FIELDS
 from aecnav_cli.errors import AecnavError
 
 from . import bench_fakes as F
 
-TIMING = ("wall_s", "stage_ms", "traceback")
+TIMING = (*CLOCK_FIELDS, "traceback")
 
 
 def _run(cfg, out, resume=False, **kw):

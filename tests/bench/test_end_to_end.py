@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from aecnav_cli.bench.benchmark import run_benchmark
+from aecnav_cli.episode.runner import CLOCK_FIELDS
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 
@@ -33,7 +34,7 @@ def test_default_config_runs_resumes_and_reports(tmp_path):
     lines = (out / "episodes.jsonl").read_text().splitlines()
     (out / "episodes.jsonl").write_text(lines[0] + "\n")
     again = run_benchmark(None, out, resume=True)
-    drop = ("wall_s", "stage_ms")
+    drop = CLOCK_FIELDS
     rerun = {json.loads(x)["episode_id"]: json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()}
     first = {r["episode_id"]: r for r in recs}
     diffs = {k: [f for f in r if f not in drop and r[f] != first[k].get(f)] for k, r in rerun.items()}

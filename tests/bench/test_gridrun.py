@@ -11,6 +11,7 @@ from aecnav_cli.bench import ablate
 from aecnav_cli.bench.ablate import run_ablation
 from aecnav_cli.bench.gridrun import GridRunner, VariantTask, group_key
 from aecnav_cli.config import apply_overrides, load_config
+from aecnav_cli.episode.runner import CLOCK_FIELDS
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["sim.width=64", "sim.height=48", "sim.num_scenes=2", "sim.episodes_per_scene=2", "nav.control.max_steps=40",
@@ -22,7 +23,7 @@ variants:
   - {name: no info gain, set: {nav.explore.lambda_info: 0.0}}
   - {name: small frame cache, set: {sim.frame_cache_mb: 8}}
 """
-TIMING = ("wall_s", "stage_ms")  # clock readings, the only fields two runs of an episode may differ in
+TIMING = CLOCK_FIELDS  # clock readings, the only fields two runs of an episode may differ in
 
 
 def _records(folder: Path) -> dict[str, dict]:

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from aecnav_cli.bench.benchmark import run_benchmark
+from aecnav_cli.episode.runner import CLOCK_FIELDS
 
 from . import bench_fakes as F
 
@@ -16,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _results(out: Path) -> dict:
-    drop = ("wall_s", "stage_ms", "traceback")
+    drop = (*CLOCK_FIELDS, "traceback")
     recs = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
     return {r["episode_id"]: {k: v for k, v in r.items() if k not in drop} for r in recs}
 

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from aecnav_cli.episode.runner import STUCK_WINDOW_STEPS, episode_seed, failure_cause, stage_stats
+from aecnav_cli.episode.runner import CLOCK_FIELDS, STUCK_WINDOW_STEPS, episode_seed, failure_cause, stage_stats
 
 from . import bench_fakes as F
 
@@ -85,5 +85,5 @@ def test_an_episode_does_not_depend_on_what_the_runner_ran_before():
     first = runner.run(spec)
     runner.run(runner.episodes()[1])
     again = runner.run(spec)
-    drop = ("wall_s", "stage_ms")
+    drop = CLOCK_FIELDS
     assert {k: v for k, v in first.items() if k not in drop} == {k: v for k, v in again.items() if k not in drop}

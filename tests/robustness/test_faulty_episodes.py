@@ -8,11 +8,11 @@ import pytest
 
 from aecnav_cli.bench import results as R
 from aecnav_cli.bench.benchmark import errors_message, run_benchmark
-from aecnav_cli.episode.runner import episode_seed
+from aecnav_cli.episode.runner import CLOCK_FIELDS, episode_seed
 
 from . import faults
 
-TIMING = ("wall_s", "stage_ms", "traceback")
+TIMING = (*CLOCK_FIELDS, "traceback")
 FAULTY = "ep001"
 HANG_TIMEOUT_S = 3.0  # fake episodes take milliseconds; generous against a loaded machine
 # fault -> (the config's keyword arguments, failure_cause, what the error must say)

@@ -10,11 +10,12 @@ import pytest
 
 from aecnav_cli.bench import results as R
 from aecnav_cli.bench.benchmark import run_benchmark
+from aecnav_cli.episode.runner import CLOCK_FIELDS
 
 from . import faults
 
 ROOT = Path(__file__).resolve().parents[2]
-DROP = ("wall_s", "stage_ms", "traceback")
+DROP = (*CLOCK_FIELDS, "traceback")
 
 
 def _records(out: Path) -> dict:
