@@ -1,7 +1,8 @@
 """``aecnav report DIR``: one self-contained ``report.html`` (no network: styles inline, images base64).
 
 For a run folder: the summary table, SR and SPL per goal category, histograms of steps and path
-length, the per-stage latency breakdown, failure causes and errored episodes. For an ablation folder
+length, the per-stage latency breakdown, failure causes, why each failure failed (the failure report,
+:mod:`aecnav_cli.bench.failures_html`) and errored episodes. For an ablation folder
 (one with ``ablation.json``): the comparison table, the heatmap, SR per variant, and the base run.
 Plots need matplotlib (extra ``viz``); without it the report has the tables and says so.
 """
@@ -117,6 +118,10 @@ def run_sections(result_dir: Path) -> str:
               _table(["cause", "episodes"], list(causes.items())) if causes else "<p>No failed episodes.</p>",
               _img(plots.bars_png(list(causes), {"episodes": list(causes.values())}, "failure causes", "episodes",
                                   integer_y=True) if causes else None, "failure causes")]
+    if causes and (result_dir / R.EPISODES_FILE).is_file():
+        from aecnav_cli.bench.failures_html import failure_section
+
+        parts.append(failure_section(result_dir, episodes))
     parts += ["<h2>Episodes</h2>", episode_table(result_dir, episodes),
               '<p class="note">Click a column to sort. video / step log: the episode\'s recording (run with '
               "--record); the step log replays with <code>aecnav replay</code>.</p>"]

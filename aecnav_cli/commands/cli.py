@@ -397,6 +397,22 @@ def report(result_dir: Path = typer.Argument(..., help="a run or ablation result
 
 
 @app.command()
+def failures(
+    result_dir: Path = typer.Argument(..., help="a run's results folder (what aecnav run --out wrote)"),
+    as_json: bool = typer.Option(False, "--json", help="print plain data instead of text"),
+) -> None:
+    """Why each failed episode failed: its cause, a one-line verdict and the evidence (docs/failures.md)."""
+    from aecnav_cli.bench.failures import analyse, render_text
+    from aecnav_cli.bench.results import to_json
+
+    found = analyse(result_dir)
+    if as_json:
+        sys.stdout.write(to_json(found, indent=1) + "\n")
+    else:
+        sys.stdout.write(render_text(found) + "\n")
+
+
+@app.command()
 def replay(
     log: Path = typer.Argument(..., help="a recorded episode's step-log folder"),
     frame: Optional[int] = typer.Option(None, "--frame", help="render only this step, as PNG"),

@@ -44,6 +44,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from aecnav_cli.episode.compile_clock import compile_seconds
+from aecnav_cli.episode.diagnostics import EpisodeDiagnostics
 from aecnav_cli.episode.observers import ObserverFactory, StepObserver, close_all, recorder
 from aecnav_cli.kinds import Action, EpisodeSpec, Observation
 
@@ -248,7 +249,8 @@ class EpisodeRunner:
         steplog = recorder(Path(recording_dir), spec.episode_id) if recording_dir is not None else None
         if self.step_sink is not None:
             steplog = self.step_sink(spec, steplog)  # it forwards each step to the recorder, if any
-        watchers = ([steplog] if steplog is not None else []) + observers
+        diagnostics = EpisodeDiagnostics(self.world, spec.object_category)  # every run keeps them (docs/failures.md)
+        watchers = ([steplog] if steplog is not None else []) + observers + [diagnostics]
         try:
             loop = self._loop(spec, obs, sensing, frames, watchers, max_steps)
         finally:
@@ -287,6 +289,7 @@ class EpisodeRunner:
                 success=success, stopped=loop["stopped"], saw_target=loop["saw_target"],
                 committed=loop["committed"], positions=loop["positions"], last_reason=reason,
             ),
+            "diagnostics": diagnostics.result(),
         }
 
     def _loop(self, spec: EpisodeSpec, obs: Observation, sensing: list[float],
