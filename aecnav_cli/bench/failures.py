@@ -26,6 +26,8 @@ CAUSE_ORDER = ("stopped_at_distractor", "stuck", "no_frontiers", "budget_exhaust
 """Causes in the order the report lists them (any other cause follows, by name)."""
 BELIEF_FALL = 0.5
 """A belief that ended this much under its peak "fell" (log-odds; smaller moves are the filter's noise)."""
+CLUSTER_POINT_M = 0.2
+"""The cluster's nearest point lies on the frame's instance nearest to it when that one is this close (top-down m)."""
 DEFAULT_SUCCESS_M = 0.1  # Habitat ObjectNav's success distance, when the folder's config does not say
 
 
@@ -45,7 +47,7 @@ def describe_cluster(c: dict[str, Any] | None, goal: str) -> str:
     if cat is None:
         where = "truth unknown"
     elif c.get("on_goal") and share is not None and share >= 0.5 and (gshare or 0) >= 0.5:
-        where = f"{cat}, the goal"
+        where = f"{cat}, the goal" if share >= 0.95 else f"{cat} {round(100 * share)}%, the goal"
     else:
         where = f"{cat} {round(100 * (share or 0))}%" + (f", goal {round(100 * gshare)}%" if gshare else "")
     return f"cluster {c.get('id')} ({where})"
@@ -79,6 +81,44 @@ def _goal_clusters_line(d: dict[str, Any]) -> str:
     same = " (the committed one)" if (d.get("committed") or {}).get("id") == best.get("id") else ""
     return (f"the goal had {d.get('goal_clusters_total', len(gc))} cluster(s); best {describe_cluster(best, '')}{same}: "
             f"{_belief_path(best)}, {_evidence(best)} ({view})")
+
+
+def stop_rule_line(d: dict[str, Any], final_run: bool = True) -> str | None:
+    """Why the stop rule did not hold: ``stop rule: confident but farther than 0.5 m ... in 363 of 363 committed steps``."""
+    sr = d.get("stop_rule")
+    if not sr:
+        return None
+    part = (sr.get("final_run") if final_run else None) or sr.get("episode") or {}
+    n = part.get("committed", 0)
+    if not n:
+        return "stop rule: no cluster committed in those steps"
+    bits = []
+    if part.get("confident_but_far"):
+        bits.append(f"confident but farther than {sr['stop_distance_m']} m from the cluster in {part['confident_but_far']} "
+                    f"(nearest {_m(part.get('min_cluster_m'))})")
+    if part.get("near_not_confident"):
+        bits.append(f"within {sr['stop_distance_m']} m but confident in fewer than {sr['stop_hits']} of the window's frames "
+                    f"in {part['near_not_confident']}")
+    if part.get("near_and_confident"):
+        bits.append(f"both tests held in {part['near_and_confident']}")
+    return f"stop rule, over {n} committed steps: " + ("; ".join(bits) if bits else "neither test held")
+
+
+def _stop_clause(d: dict[str, Any]) -> str:
+    """A short clause for a verdict: which test of the stop rule kept the agent from stopping near the goal."""
+    sr = d.get("stop_rule") or {}
+    part = sr.get("final_run") or {}
+    n = part.get("committed", 0)
+    if not n:
+        return ""
+    far, unsure = part.get("confident_but_far", 0), part.get("near_not_confident", 0)
+    if far >= unsure and far:
+        return (f"; confident in {far} of {n} committed steps but never within {sr.get('stop_distance_m')} m of the cluster "
+                f"(nearest {_m(part.get('min_cluster_m'))})" if not part.get("near_and_confident") and not unsure else
+                f"; farther than {sr.get('stop_distance_m')} m from the cluster in {far} of {n} committed steps")
+    if unsure:
+        return f"; within {sr.get('stop_distance_m')} m of the cluster but not confident enough in {unsure} of {n} committed steps"
+    return ""
 
 
 def explain(rec: dict[str, Any], success_m: float = DEFAULT_SUCCESS_M) -> dict[str, Any]:
@@ -129,6 +169,13 @@ def explain(rec: dict[str, Any], success_m: float = DEFAULT_SUCCESS_M) -> dict[s
         elif c.get("on_goal") is None:
             out.update(kind="stop_truth_unknown", verdict=f"stopped {_m(dtg)} from the goal at {cdesc}: "
                        "no detection of it carried ground truth")
+        elif c.get("on_goal") and _by_other_part(fin):
+            cp = fin["cluster_point"]
+            goal_seen = next((x.get("distance_m") for x in fin.get("nearest_in_view") or [] if x.get("category") == c.get("category")), None)
+            out.update(kind="stop_at_goal_by_other_part", verdict=(
+                f"stopped for the goal by a {cp.get('category')} in its cluster: {cdesc}; the cluster's nearest point, "
+                f"{_m(cp.get('agent_m'))} away, lies on the {cp.get('category')}; the nearest {c.get('category')} pixel "
+                f"{_m(goal_seen)} away; {_m(dtg)} from a view point"))
         elif c.get("on_goal"):
             kind = "stop_at_goal_off_view_point" if near else "stop_at_goal_far_from_view_point"
             out.update(kind=kind, verdict=f"stopped at the goal, {_m(dtg)} from a view point (success within "
@@ -148,11 +195,17 @@ def explain(rec: dict[str, Any], success_m: float = DEFAULT_SUCCESS_M) -> dict[s
             out.update(kind="stuck_at_goal", verdict=(
                 f"stuck at the goal: {_m(ng.get('final_run_min_m'))} from a view point for {ng['final_run_steps']} steps, "
                 f"goal in view in {ng.get('final_run_goal_in_view', 0)} of them, "
-                + (f"committed {cdesc} {_belief_path(c)}" if c else "never committed")))
+                + (f"committed {cdesc} {_belief_path(c)}" if c else "never committed") + _stop_clause(d)))
+            line = stop_rule_line(d)
+            if line:
+                ev.insert(0, line)
         else:
             out.update(kind="stuck_away", verdict=(
                 f"stuck {_m(dtg)} from the goal (last reason: {rec.get('last_reason')}), goal in view in "
                 f"{seen.get('frames_total', 0)} frames, " + (f"committed {cdesc}" if c else "never committed")))
+            line = stop_rule_line(d, final_run=False)
+            if line and c:
+                ev.insert(0, line)
     elif cause == "no_frontiers":
         kind = "explored_goal_seen" if seen.get("frames_total") else "explored_goal_unseen"
         out.update(kind=kind, verdict=f"explored out, {_m(dtg)} from the goal: " + _goal_clusters_line(d))
@@ -163,18 +216,34 @@ def explain(rec: dict[str, Any], success_m: float = DEFAULT_SUCCESS_M) -> dict[s
     elif cause == "budget_exhausted":
         out.update(kind="budget_while_committed", verdict=f"ran out of steps {_m(dtg)} from the goal, committed {cdesc} "
                    f"{_belief_path(c) if c else ''}".rstrip())
+        line = stop_rule_line(d, final_run=bool(ng.get("final_run_steps")))
+        if line:
+            ev.insert(0, line)
     else:
         out.update(kind=cause, verdict=f"{cause}, {_m(dtg)} from the goal")
     if near:
-        out["near_goal_right"], out["near_goal_why"] = _near_goal_why(out["kind"], float(dtg), success_m, c, fin, ng)
+        out["near_goal_right"], out["near_goal_why"] = _near_goal_why(out["kind"], float(dtg), success_m, c, fin, ng,
+                                                                     d.get("stop_rule"))
     return out
 
 
-def _near_goal_why(kind: str, dtg: float, success_m: float, c: dict | None, fin: dict, ng: dict) -> tuple[bool | None, str]:
+def _by_other_part(fin: dict[str, Any]) -> bool:
+    """The committed cluster's nearest point (what the stop distance is measured to) lies on a non-goal instance."""
+    cp = fin.get("cluster_point") or {}
+    return cp.get("on_goal") is False and (cp.get("instance_m") if cp.get("instance_m") is not None else 1.0) <= CLUSTER_POINT_M
+
+
+def _near_goal_why(kind: str, dtg: float, success_m: float, c: dict | None, fin: dict, ng: dict,
+                   sr: dict | None = None) -> tuple[bool | None, str]:
     """Whether failing an episode that ended within NEAR_GOAL_M of a goal view point is right, and why."""
     if kind.startswith("stop_at_lookalike"):
         return True, (f"right: the STOP was for {describe_cluster(c, '')}, a look-alike, not the goal; that the goal's "
                       f"view point is {dtg:.2f} m away is the look-alike standing beside the goal")
+    if kind == "stop_at_goal_by_other_part":
+        cp = fin.get("cluster_point") or {}
+        return True, (f"right, and the method's: the agent committed to the goal, but the stop distance is measured to the "
+                      f"cluster's nearest point, which lay on a {cp.get('category')} beside the goal; it stopped there, "
+                      f"{dtg:.2f} m from the goal's view points (points of the {cp.get('category')} in the goal's cluster)")
     if kind == "stop_at_merged_cluster":
         if not fin.get("goal_px"):
             return True, (f"right: the STOP was judged on {describe_cluster(c, '')}, one cluster over the goal and a "
@@ -187,9 +256,10 @@ def _near_goal_why(kind: str, dtg: float, success_m: float, c: dict | None, fin:
         return False, (f"a scoring matter, not the method's: the agent stopped for the goal itself, {dtg:.2f} m from its "
                        f"nearest view point, outside the {success_m:.2f} m success distance (Habitat's rule)")
     if kind in ("stuck_at_goal", "budget_while_committed", "stuck_away", "seen_not_committed"):
+        rule = stop_rule_line({"stop_rule": sr}) if sr else None
         return True, (f"right by the rule: the agent was {dtg:.2f} m from a view point but never called STOP (only a STOP "
                       f"is scored); the goal was in view in {ng.get('final_run_goal_in_view', 0)} of its last "
-                      f"{ng.get('final_run_steps', 0)} steps near it, so its stop rule never held")
+                      f"{ng.get('final_run_steps', 0)} steps near it" + (f"; {rule}" if rule else ""))
     if kind.startswith("explored"):
         return True, (f"right: the STOP came from running out of frontiers, not from a committed goal; it ended {dtg:.2f} m "
                       "from a view point by chance of where exploration ended")

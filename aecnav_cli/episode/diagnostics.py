@@ -69,6 +69,9 @@ class EpisodeDiagnostics:
         self._committed_steps: dict[int, list[int]] = {}  # id -> [first step, last step] committed
         self._last: dict[str, Any] | None = None
         self._clusters: dict[int, Any] = {}
+        self.cluster_m: list[float] = []  # per step, top-down metres to the committed cluster's nearest point (nan: none)
+        self.confident: list[bool] = []  # per step, the stop rule's belief test held for the committed cluster
+        self._stop_cfg: tuple[float, int] | None = None  # (stop_distance, stop_hits) of the agent's evidence settings
 
     # -- the observer ------------------------------------------------------------------------
 
@@ -98,12 +101,28 @@ class EpisodeDiagnostics:
         if cid is not None:
             span = self._committed_steps.setdefault(cid, [step, step])
             span[1] = step
-        self._last = {"step": step, "obs": obs, "stop": action == Action.STOP, "committed": cid}
+        self._stop_rule(evidence, committed, xy)
+        near_pt = getattr(committed, "nearest_point_xy", None)
+        self._last = {"step": step, "obs": obs, "stop": action == Action.STOP, "committed": cid,
+                      "cluster_point_xy": np.asarray(near_pt(xy), float)[:2] if near_pt is not None else None}
 
     def close(self) -> None:
         """Nothing to release (the record is built by :meth:`result`)."""
 
     # -- per step ----------------------------------------------------------------------------
+
+    def _stop_rule(self, evidence: Any, committed: Any, xy: np.ndarray) -> None:
+        """The two tests of the stop rule for the committed cluster: its distance, and its window of confident frames."""
+        cfg = getattr(evidence, "cfg", None)
+        if self._stop_cfg is None and cfg is not None and hasattr(cfg, "stop_distance"):
+            self._stop_cfg = (float(cfg.stop_distance), int(getattr(cfg, "stop_hits", 1)))
+        dist = getattr(committed, "distance_xy", None)
+        if dist is None or self._stop_cfg is None:
+            self.cluster_m.append(math.nan)
+            self.confident.append(False)
+            return
+        self.cluster_m.append(float(dist(xy)))
+        self.confident.append(sum(getattr(committed, "history", ()) or ()) >= self._stop_cfg[1])
 
     def _distance(self, xy: np.ndarray) -> float:
         """Geodesic metres to the nearest goal view point where the world gives it, else straight-line."""
@@ -218,8 +237,29 @@ class EpisodeDiagnostics:
             "committed_at_end": self._last["committed"] if self._last else None,
             "goal_clusters": [self._cluster_record(cid) for cid in goal_clusters[:MAX_GOAL_CLUSTERS]],
             "goal_clusters_total": len(goal_clusters),
+            "stop_rule": self._stop_rule_record(n - tail),
             "final": self._final_view(),
         }
+
+    def _stop_rule_record(self, run_start: int) -> dict[str, Any] | None:
+        """Which test of the stop rule held while committed, over the episode and over the final run near the goal."""
+        if self._stop_cfg is None:
+            return None
+        stop_m, hits = self._stop_cfg
+        dc = np.asarray(self.cluster_m, float)
+        conf = np.asarray(self.confident, bool)
+        committed = np.isfinite(dc)
+        near = committed & (dc <= stop_m)
+
+        def counts(sl: slice) -> dict[str, Any]:
+            c, nr, cf = committed[sl], near[sl], conf[sl]
+            return {"committed": int(c.sum()), "near_and_confident": int((nr & cf).sum()),
+                    "confident_but_far": int((c & cf & ~nr).sum()), "near_not_confident": int((nr & ~cf).sum()),
+                    "min_cluster_m": _r(dc[sl][c].min()) if c.any() else None}
+
+        return {"stop_distance_m": stop_m, "stop_hits": hits, "episode": counts(slice(0, len(dc))),
+                "final_run": counts(slice(run_start, len(dc))) if run_start < len(dc) else None,
+                "final_cluster_m": _r(dc[-1]) if len(dc) and math.isfinite(dc[-1]) else None}
 
     def _final_view(self) -> dict[str, Any] | None:
         """Where the episode ended: pose, the nearest view point and goal, what the last frame showed."""
@@ -245,26 +285,44 @@ class EpisodeDiagnostics:
                        facing_goal=bool(abs(bearing) <= hfov / 2) if math.isfinite(hfov) else None)
         out["goal_px"] = self.goal_px[-1] if self.goal_px else 0
         truth = getattr(obs, "truth", None)
-        out["nearest_in_view"] = _nearest_in_view(obs, truth, xy, self._categories) if truth is not None else None
+        out["nearest_in_view"], out["cluster_point"] = None, None
+        if truth is not None:
+            pts_xy, inst = _frame_instances(obs, truth)
+            out["nearest_in_view"] = _nearest_in_view(pts_xy, inst, xy, self._categories)
+            cp = self._last["cluster_point_xy"]
+            if cp is not None:
+                out["cluster_point"] = {"xy": [_r(v) for v in cp], "agent_m": _r(np.linalg.norm(cp - xy))}
+                if len(inst):
+                    dcp = np.linalg.norm(pts_xy - cp, axis=1)
+                    j = int(np.argmin(dcp))
+                    goal_ids = set(self._goal_ids.tolist()) if self._goal_ids is not None else set()
+                    out["cluster_point"].update(instance=int(inst[j]), category=self._categories.get(int(inst[j])),
+                                                on_goal=int(inst[j]) in goal_ids, instance_m=_r(dcp[j]))
         return out
 
 
-def _nearest_in_view(obs: Any, truth: Any, xy: np.ndarray, categories: dict[int, str], k: int = 3) -> list[dict[str, Any]]:
-    """The ``k`` instances of the frame nearest to ``xy`` (top-down metres to their nearest seen point)."""
+def _frame_instances(obs: Any, truth: Any) -> tuple[np.ndarray, np.ndarray]:
+    """((N, 2) top-down world points, (N,) instance ids) of the frame's object pixels (every 4th, valid depth)."""
     s = _TRUTH_STRIDE
     ids = truth.instance_ids[::s, ::s]
     z = np.asarray(obs.depth_m)[::s, ::s].astype(np.float64)
-    ok = (ids > 0) & (z > 0)
-    if not ok.any():
-        return []
-    rows, cols = np.nonzero(ok)
+    rows, cols = np.nonzero((ids > 0) & (z > 0))
+    if not len(rows):
+        return np.zeros((0, 2)), np.zeros(0, np.int64)
     cam = obs.camera
     zz = z[rows, cols]
     pts_c = np.stack([(cols * s - cam.cx) * zz / cam.fx, (rows * s - cam.cy) * zz / cam.fy, zz], axis=1)
     pose = obs.pose_world_from_cam
     pts = pts_c @ pose[:3, :3].T + pose[:3, 3]
-    dist = np.linalg.norm(pts[:, :2] - xy[:2], axis=1)
-    inst = ids[rows, cols].astype(np.int64)
+    return pts[:, :2], ids[rows, cols].astype(np.int64)
+
+
+def _nearest_in_view(pts_xy: np.ndarray, inst: np.ndarray, xy: np.ndarray, categories: dict[int, str],
+                     k: int = 3) -> list[dict[str, Any]]:
+    """The ``k`` instances of the frame nearest to ``xy`` (top-down metres to their nearest seen point)."""
+    if not len(inst):
+        return []
+    dist = np.linalg.norm(pts_xy - xy[:2], axis=1)
     order = np.lexsort((dist, inst))  # per instance, its nearest point first
     first = np.ones(len(order), bool)
     first[1:] = inst[order][1:] != inst[order][:-1]
