@@ -26,6 +26,7 @@ CAUSE_ORDER = ("stopped_at_distractor", "stuck", "no_frontiers", "budget_exhaust
 """Causes in the order the report lists them (any other cause follows, by name)."""
 BELIEF_FALL = 0.5
 """A belief that ended this much under its peak "fell" (log-odds; smaller moves are the filter's noise)."""
+FLOOR_M = 0.05  # a cluster point lower than this lies on the floor
 CLUSTER_POINT_M = 0.2
 """The cluster's nearest point lies on the frame's instance nearest to it when that one is this close (top-down m)."""
 DEFAULT_SUCCESS_M = 0.1  # Habitat ObjectNav's success distance, when the folder's config does not say
@@ -171,11 +172,18 @@ def explain(rec: dict[str, Any], success_m: float = DEFAULT_SUCCESS_M) -> dict[s
                        "no detection of it carried ground truth")
         elif c.get("on_goal") and _by_other_part(fin):
             cp = fin["cluster_point"]
-            goal_seen = next((x.get("distance_m") for x in fin.get("nearest_in_view") or [] if x.get("category") == c.get("category")), None)
             out.update(kind="stop_at_goal_by_other_part", verdict=(
                 f"stopped for the goal by a {cp.get('category')} in its cluster: {cdesc}; the cluster's nearest point, "
                 f"{_m(cp.get('agent_m'))} away, lies on the {cp.get('category')}; the nearest {c.get('category')} pixel "
-                f"{_m(goal_seen)} away; {_m(dtg)} from a view point"))
+                f"{_seen(fin)}; {_m(dtg)} from a view point"))
+        elif c.get("on_goal") and _by_stray_point(fin):
+            cp = fin["cluster_point"]
+            z = cp.get("z_m")
+            height = "" if z is None else (" on the floor" if z < FLOOR_M else f" {z:.2f} m up")
+            out.update(kind="stop_at_goal_by_stray_point", verdict=(
+                f"stopped for the goal at a stray point of its cluster: {cdesc}; the cluster's nearest point, "
+                f"{_m(cp.get('agent_m'))} away{height}, lies on no object in view; the nearest {c.get('category')} pixel "
+                f"{_seen(fin)}; {_m(dtg)} from a view point"))
         elif c.get("on_goal"):
             kind = "stop_at_goal_off_view_point" if near else "stop_at_goal_far_from_view_point"
             out.update(kind=kind, verdict=f"stopped at the goal, {_m(dtg)} from a view point (success within "
@@ -233,6 +241,20 @@ def _by_other_part(fin: dict[str, Any]) -> bool:
     return cp.get("on_goal") is False and (cp.get("instance_m") if cp.get("instance_m") is not None else 1.0) <= CLUSTER_POINT_M
 
 
+def _by_stray_point(fin: dict[str, Any]) -> bool:
+    """The committed cluster's nearest point lies on nothing in the last frame and well short of the goal's
+    nearest seen pixel (or no goal pixel was in view): the stop distance was met at a stray point."""
+    cp = fin.get("cluster_point") or {}
+    if cp.get("agent_m") is None or cp.get("on_goal") is True:
+        return False
+    seen = fin.get("goal_seen_m")
+    return seen is None or cp["agent_m"] + CLUSTER_POINT_M < seen
+
+
+def _seen(fin: dict[str, Any]) -> str:
+    return f"{_m(fin.get('goal_seen_m'))} away" if fin.get("goal_seen_m") is not None else "not in the last frame"
+
+
 def _near_goal_why(kind: str, dtg: float, success_m: float, c: dict | None, fin: dict, ng: dict,
                    sr: dict | None = None) -> tuple[bool | None, str]:
     """Whether failing an episode that ended within NEAR_GOAL_M of a goal view point is right, and why."""
@@ -244,6 +266,11 @@ def _near_goal_why(kind: str, dtg: float, success_m: float, c: dict | None, fin:
         return True, (f"right, and the method's: the agent committed to the goal, but the stop distance is measured to the "
                       f"cluster's nearest point, which lay on a {cp.get('category')} beside the goal; it stopped there, "
                       f"{dtg:.2f} m from the goal's view points (points of the {cp.get('category')} in the goal's cluster)")
+    if kind == "stop_at_goal_by_stray_point":
+        cp = fin.get("cluster_point") or {}
+        return True, (f"right, and the method's: the agent committed to the goal, but the stop distance was met at a point "
+                      f"of the goal's cluster {cp.get('agent_m')} m away that lies on no object in view, while the goal's "
+                      f"nearest pixel was {_seen(fin)}; it stopped short, {dtg:.2f} m from the goal's view points")
     if kind == "stop_at_merged_cluster":
         if not fin.get("goal_px"):
             return True, (f"right: the STOP was judged on {describe_cluster(c, '')}, one cluster over the goal and a "

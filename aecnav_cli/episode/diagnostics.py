@@ -102,9 +102,8 @@ class EpisodeDiagnostics:
             span = self._committed_steps.setdefault(cid, [step, step])
             span[1] = step
         self._stop_rule(evidence, committed, xy)
-        near_pt = getattr(committed, "nearest_point_xy", None)
         self._last = {"step": step, "obs": obs, "stop": action == Action.STOP, "committed": cid,
-                      "cluster_point_xy": np.asarray(near_pt(xy), float)[:2] if near_pt is not None else None}
+                      "cluster": committed if cid is not None else None, "xy": xy}
 
     def close(self) -> None:
         """Nothing to release (the record is built by :meth:`result`)."""
@@ -285,20 +284,37 @@ class EpisodeDiagnostics:
                        facing_goal=bool(abs(bearing) <= hfov / 2) if math.isfinite(hfov) else None)
         out["goal_px"] = self.goal_px[-1] if self.goal_px else 0
         truth = getattr(obs, "truth", None)
-        out["nearest_in_view"], out["cluster_point"] = None, None
+        out["nearest_in_view"], out["cluster_point"], out["goal_seen_m"] = None, None, None
         if truth is not None:
             pts_xy, inst = _frame_instances(obs, truth)
             out["nearest_in_view"] = _nearest_in_view(pts_xy, inst, xy, self._categories)
-            cp = self._last["cluster_point_xy"]
-            if cp is not None:
-                out["cluster_point"] = {"xy": [_r(v) for v in cp], "agent_m": _r(np.linalg.norm(cp - xy))}
+            goal_ids = set(self._goal_ids.tolist()) if self._goal_ids is not None else set()
+            on_goal_px = np.isin(inst, list(goal_ids)) if goal_ids else np.zeros(len(inst), bool)
+            out["goal_seen_m"] = _r(np.linalg.norm(pts_xy[on_goal_px] - xy, axis=1).min()) if on_goal_px.any() else None
+            cp_rec = _nearest_cluster_point(self._last["cluster"], self._last["xy"], self._stop_cfg)
+            if cp_rec is not None:
+                cp = np.asarray(cp_rec["xy"], float)
+                out["cluster_point"] = {**cp_rec, "xy": [_r(v) for v in cp], "agent_m": _r(np.linalg.norm(cp - xy))}
                 if len(inst):
                     dcp = np.linalg.norm(pts_xy - cp, axis=1)
                     j = int(np.argmin(dcp))
-                    goal_ids = set(self._goal_ids.tolist()) if self._goal_ids is not None else set()
                     out["cluster_point"].update(instance=int(inst[j]), category=self._categories.get(int(inst[j])),
                                                 on_goal=int(inst[j]) in goal_ids, instance_m=_r(dcp[j]))
         return out
+
+
+def _nearest_cluster_point(cluster: Any, xy: np.ndarray, stop_cfg: tuple[float, int] | None) -> dict[str, Any] | None:
+    """The cluster's point nearest to ``xy`` top-down (what the stop distance is measured to): its xy, its height
+    ``z_m`` (a point near 0 lies on the floor) and how many of the cluster's points lie within the stop distance."""
+    pts = getattr(cluster, "points_w", None)
+    if pts is None or not len(pts):
+        return None
+    pts = np.asarray(pts, float)
+    d = np.linalg.norm(pts[:, :2] - xy[:2], axis=1)
+    i = int(np.argmin(d))
+    within = int((d <= stop_cfg[0]).sum()) if stop_cfg is not None else None
+    return {"xy": pts[i, :2].copy(), "z_m": _r(pts[i, 2]) if pts.shape[1] > 2 else None,
+            "points_within_stop": within, "points": int(len(pts))}
 
 
 def _frame_instances(obs: Any, truth: Any) -> tuple[np.ndarray, np.ndarray]:

@@ -89,3 +89,24 @@ def test_stuck_at_the_goal_names_the_test_of_the_stop_rule_that_failed():
     unsure = {**far, "confident_but_far": 0, "near_not_confident": 300, "min_cluster_m": 0.3}
     rec["diagnostics"]["stop_rule"].update(final_run=unsure, episode=unsure)
     assert "but not confident enough in 300 of 363" in explain(rec)["verdict"]
+
+
+def test_a_stop_for_the_goal_made_by_a_look_alike_part_of_its_cluster_is_the_methods_failure():
+    c = _cluster(category="sofa", share=0.86, goal_share=0.86)
+    rec = _record("stopped_at_distractor", 0.21, committed=c, goal_clusters=[c])
+    rec["diagnostics"]["final"].update(
+        cluster_point={"xy": [1, 0], "agent_m": 0.45, "instance": 2, "category": "table", "on_goal": False, "instance_m": 0.03},
+        nearest_in_view=[{"instance": 2, "category": "table", "distance_m": 0.76}, {"instance": 7, "category": "sofa", "distance_m": 1.28}],
+        goal_seen_m=1.28)
+    f = explain(rec)
+    assert f["kind"] == "stop_at_goal_by_other_part" and "lies on the table" in f["verdict"] and "sofa pixel 1.28 m" in f["verdict"]
+    assert f["near_goal_right"] is True and "the method's" in f["near_goal_why"]
+    rec["diagnostics"]["final"]["cluster_point"].update(on_goal=True, category="sofa", instance=7)
+    assert explain(rec)["kind"] == "stop_at_goal_off_view_point"  # the nearest point on the goal: a view-point matter
+    # a nearest point 0.45 m away on the floor, on nothing in view, while the sofa's nearest pixel is 1.28 m away
+    rec["diagnostics"]["final"]["cluster_point"].update(on_goal=False, category="table", instance=2, instance_m=0.49, z_m=0.01)
+    f = explain(rec)
+    assert f["kind"] == "stop_at_goal_by_stray_point" and "0.45 m away on the floor, lies on no object in view" in f["verdict"]
+    assert f["near_goal_right"] is True
+    rec["diagnostics"]["final"]["goal_seen_m"] = 0.5  # the goal itself as near as the point: not a stray stop
+    assert explain(rec)["kind"] == "stop_at_goal_off_view_point"
