@@ -269,7 +269,7 @@ def _near_goal_why(kind: str, dtg: float, success_m: float, c: dict | None, fin:
     if kind == "stop_at_goal_by_stray_point":
         cp = fin.get("cluster_point") or {}
         return True, (f"right, and the method's: the agent committed to the goal, but the stop distance was met at a point "
-                      f"of the goal's cluster {cp.get('agent_m')} m away that lies on no object in view, while the goal's "
+                      f"of the goal's cluster {_m(cp.get('agent_m'))} away that lies on no object in view, while the goal's "
                       f"nearest pixel was {_seen(fin)}; it stopped short, {dtg:.2f} m from the goal's view points")
     if kind == "stop_at_merged_cluster":
         if not fin.get("goal_px"):
