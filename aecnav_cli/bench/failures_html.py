@@ -12,7 +12,7 @@ from aecnav_cli.bench.failures import analyse
 
 MAX_EPISODES_WITH_FRAMES = 30
 """Frames are embedded for at most this many failed episodes (the page stays a few MB)."""
-FRAME_WIDTH_PX = 480  # frames are shrunk to this width and embedded as JPEG
+FRAME_WIDTH_PX = 640  # frames are shrunk to this width and embedded as JPEG
 
 
 def _e(x: Any) -> str:

@@ -5,6 +5,9 @@ drives one episode to STOP or the step budget and returns a plain-data *EpisodeR
 goes into ``episodes.jsonl`` as one line). The runner, not the agent, owns the step budget and times
 the "sensing" stage (``world.reset`` / ``world.act``).
 
+Every result also carries ``diagnostics`` (:mod:`aecnav_cli.episode.diagnostics`, docs/failures.md): what the agent
+committed to and what that really was, the distance to the goal over time, the stop rule's tests, the end pose.
+
 Failure causes, decided once the episode ended, first match wins:
 
 1. ``None``: the world scored a success.
