@@ -107,3 +107,26 @@ def test_clear_estop_through_the_cli_unlatches_and_leaves_the_robot_disarmed(bri
                          cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert run.returncode == 0 and "e-stop cleared" in run.stdout, run.stderr
     assert bridge.bridge.authority.state == P.BridgeState.DISARMED
+
+
+def test_turns_end_on_the_start_heading_plus_whole_turns_with_the_robot_at_rest(bridge, token_env, tmp_path):
+    """What the agent's turn grid needs (a simulator turns exactly 30 degrees): short or long turns are
+    not carried into the next one, and the frame the agent decides on shows the robot at rest."""
+    import json
+
+    log = tmp_path / "steps.jsonl"
+    world = Go2World(Go2Settings(url=bridge.url, truth=True, step_log=str(log)))
+    try:
+        obs = world.reset(world.episodes()[0], 0)
+        heading = 0
+        for action in [Action.TURN_LEFT] * 4 + [Action.TURN_RIGHT] * 3 + [Action.TURN_LEFT]:
+            obs = world.act(action)
+            heading += 30 if action == Action.TURN_LEFT else -30
+            err = math.remainder(obs.yaw_rad - math.radians(heading), 2 * math.pi)
+            assert abs(err) < math.radians(1.5), f"after {action.name}: {math.degrees(err):+.1f} deg off the grid"
+        rows = [json.loads(line) for line in log.read_text().splitlines()]
+        assert [r["action"] for r in rows] == ["TURN_LEFT"] * 4 + ["TURN_RIGHT"] * 3 + ["TURN_LEFT"]
+        assert all(r["status"] == ["IDLE", "WP_REACHED"] and r["t_capture_ns"] > r["t_done_ns"] for r in rows)
+        assert all(abs(r["frame_velocity"][2]) < 0.05 for r in rows)  # decided on a frame of the robot at rest
+    finally:
+        world.close()

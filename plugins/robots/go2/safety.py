@@ -72,6 +72,9 @@ class SafetyConfig:
     pose_max_age_s: float = 0.2
     frame_max_age_s: float = 1.0
     control_hz: float = 20.0
+    actuation_s: float = 0.02
+    """Expected delay from a control tick's command to the motors (the SDK call and the robot's
+    own loop); the waypoint controller dead-reckons the pose over it and the pose's age."""
     blocked_s: float = 0.8
     """A waypoint whose pose moved less than 1 cm and 0.02 rad over this long is BLOCKED."""
 
@@ -251,8 +254,13 @@ class MotionAuthority:
             if now > self._goal_deadline:
                 return self._halt(Reason.WP_TIMEOUT, BridgeState.IDLE)
             p = self._pose
-            target, reached = wp.step(self._goal, p.x, p.y, p.yaw)
-            if reached:
+            # where the body is when this tick's command takes effect: the pose's age plus the
+            # actuation delay, dead-reckoned at its own velocity (the sample lags the body)
+            lead = max(0.0, now - self._pose_t) + self.cfg.actuation_s
+            here = wp.predict(p.x, p.y, p.yaw, p.vx, p.vy, p.yaw_rate, lead)
+            target, reached = wp.step(self._goal, *here)
+            later = wp.predict(p.x, p.y, p.yaw, p.vx, p.vy, p.yaw_rate, lead + max(dt, 1.0 / self.cfg.control_hz))
+            if reached or wp.stop_now(self._goal, here, later):
                 return self._halt(Reason.WP_REACHED, BridgeState.IDLE)
             t_ref, x_ref, y_ref, yaw_ref = self._progress
             if math.hypot(p.x - x_ref, p.y - y_ref) > 0.01 or abs(wp.wrap(p.yaw - yaw_ref)) > 0.02:

@@ -26,10 +26,13 @@ class Go2Settings(BaseModel):
     max_v: float = Field(0.5, gt=0, le=5, description="forward speed limit of the waypoints, m/s (the bridge clamps to its own limits too)")
     max_w: float = Field(1.0, gt=0, le=10, description="turn rate limit of the waypoints, rad/s")
     pos_tol: float = Field(0.04, gt=0, le=1, description="a waypoint is reached within this distance, metres")
-    yaw_tol: float = Field(0.04, gt=0, le=1, description="and within this heading error, radians")
+    yaw_tol: float = Field(0.015, gt=0, le=1, description="and within this heading error, radians (turns end on the "
+                           "start heading plus whole turns, as in a simulator)")
     step_timeout_s: float = Field(8.0, gt=0, le=600, description="an action neither reached nor failed within this is stopped, seconds")
     color: Literal["jpeg", "raw"] = Field("jpeg", description="colour encoding asked of the bridge (raw for loopback)")
     depth: Literal["png16", "raw"] = Field("png16", description="depth encoding asked of the bridge (16-bit PNG is lossless)")
     truth: bool = Field(False, description="EMULATOR ONLY: ask for ground truth with each frame (oracle perception); a real bridge has none")
     cafile: Optional[str] = Field(None, description="wss://: CA bundle (PEM) that signed the bridge's certificate")
     insecure_tls: bool = Field(False, description="wss://: skip certificate checks (self-signed test setups only)")
+    step_log: Optional[str] = Field(None, description="diagnostics: append one JSON line per action to this file (the "
+                                    "waypoint, the bridge's answer, the next frame's capture and pose times and pose)")

@@ -32,6 +32,10 @@ from aecnav_plugins.robots.go2.images import decode_color, decode_depth
 from aecnav_plugins.robots.go2.settings import Go2Settings
 
 FRAME_WAIT_S = 2.0
+SETTLE_S = 1.0
+"""After a motion, frames whose pose still moves are passed over for up to this long (seconds)."""
+REST_MPS, REST_RADPS = 0.02, 0.05
+"""A pose whose speed and yaw rate are below these is at rest (a standing Go2's odometry noise is smaller)."""
 
 
 class Go2World(Robot):
@@ -53,6 +57,9 @@ class Go2World(Robot):
         self._last_xy: np.ndarray | None = None
         self._truth_info: dict[str, Any] | None = None
         self._collided_moves = 0
+        self._last_status: P.Status | None = None
+        self._grid_yaw: float | None = None
+        """Odometry heading the turns aim at: the start heading plus whole turns (``_grid_turn``)."""
         self.act_ms: list[tuple[float, float]] = []
         """Per ``act``: (ms the robot took to execute the action, ms from its end to the next frame, decoded)."""
 
@@ -82,9 +89,10 @@ class Go2World(Robot):
         self._arm()
         self._stopped, self._steps, self._path, self._last_xy = False, 0, 0.0, None
         self._collided_moves = 0
-        frame = self._fresh_frame(time.time_ns())
+        frame = self._settled_frame(time.time_ns())
         x, y, yaw = frame.pose.x, frame.pose.y, frame.pose.yaw
         self._ep_from_odom = np.linalg.inv(planar_pose(x, y, 0.0, yaw))
+        self._grid_yaw = yaw
         self._t0_ns = self.client.to_local_ns(frame.t_capture_ns)
         return self._observe(frame)
 
@@ -111,25 +119,63 @@ class Go2World(Robot):
             t0 = time.perf_counter()
             done_ns = self._run_velocity(command)
             t1 = time.perf_counter()
-            obs = self._observe(self._fresh_frame(done_ns))
+            obs = self._observe(self._settled_frame(done_ns))
             self.act_ms.append(((t1 - t0) * 1e3, (time.perf_counter() - t1) * 1e3))
             return obs
         action = Action(int(command))
         if action == Action.STOP:
+            sent_ns = time.time_ns()
             self.stop_robot()
             self._stopped = True
-            return self._observe(self._fresh_frame(time.time_ns()))
+            done_ns = time.time_ns()
+            frame = self._settled_frame(done_ns)
+            obs = self._observe(frame)
+            self._log_step("STOP", (0.0, 0.0, 0.0), sent_ns, done_ns, frame)
+            return obs
         s = self.settings
         if action == Action.MOVE_FORWARD:
             wp = (s.forward_m, 0.0, 0.0)
         else:
-            wp = (0.0, 0.0, math.radians(s.turn_deg) * (1.0 if action == Action.TURN_LEFT else -1.0))
+            wp = (0.0, 0.0, self._grid_turn(math.radians(s.turn_deg) * (1.0 if action == Action.TURN_LEFT else -1.0)))
         t0 = time.perf_counter()
+        sent_ns = time.time_ns()
         done_ns = self._run_waypoint(*wp)
         t1 = time.perf_counter()
-        obs = self._observe(self._fresh_frame(done_ns))
+        frame = self._settled_frame(done_ns)
+        obs = self._observe(frame)
         self.act_ms.append(((t1 - t0) * 1e3, (time.perf_counter() - t1) * 1e3))
+        self._log_step(action.name, wp, sent_ns, done_ns, frame)
         return obs
+
+    def _grid_turn(self, turn_rad: float) -> float:
+        """The body-relative turn that ends on the episode's heading grid (the start heading plus whole
+        turns, as a simulator's turns do): a turn that ended a little short or long is not carried into
+        the next, so the agent's headings stay where its planner expects them. A heading far off the
+        grid (a push, a bump) starts a new grid there."""
+        yaw = self._last[0].pose.yaw if self._last else 0.0
+        if self._grid_yaw is None or abs(wrap_rad(self._grid_yaw - yaw)) > abs(turn_rad) / 3.0:
+            self._grid_yaw = yaw
+        self._grid_yaw = wrap_rad(self._grid_yaw + turn_rad)
+        return wrap_rad(self._grid_yaw - yaw)
+
+    def _log_step(self, action: str, wp: tuple, sent_ns: int, done_ns: int, f: P.Frame) -> None:
+        """One JSON line of ``step_log`` (diagnostics): what was commanded, how it ended, what came back."""
+        if not self.settings.step_log:
+            return
+        import json
+
+        c, st, state = self.client, self._last_status, self.client.state
+        loc = c.to_local_ns
+        row = {"step": self._steps, "action": action, "wp": [round(v, 4) for v in wp], "t_sent_ns": sent_ns, "t_done_ns": done_ns,
+               "status": None if st is None else [st.state.name, st.reason.name], "frame_no": f.frame_no,
+               "t_capture_ns": loc(f.t_capture_ns), "t_pose_ns": loc(f.t_pose_ns), "t_rx_ns": c.frame_rx_ns,
+               "frame_pose": [round(f.pose.x, 4), round(f.pose.y, 4), round(f.pose.yaw, 4)],
+               "frame_velocity": [round(f.pose.vx, 4), round(f.pose.vy, 4), round(f.pose.yaw_rate, 4)],
+               "state_pose": None if state is None else [round(state.pose.x, 4), round(state.pose.y, 4), round(state.pose.yaw, 4)],
+               "t_state_pose_ns": None if state is None else loc(state.t_pose_ns),
+               "distance_to_goal_m": (self._truth_info or {}).get("distance_to_goal_m")}
+        with open(self.settings.step_log, "a", encoding="utf-8") as fh:
+            fh.write(json.dumps(row) + "\n")
 
     def metrics(self) -> dict[str, Any]:
         out: dict[str, Any] = {"stopped": self._stopped, "steps": self._steps, "path_length": round(self._path, 4)}
@@ -215,6 +261,7 @@ class Go2World(Robot):
                                                         timeout_ms, c.frame.frame_no if c.frame is not None else 0))
         st = c.wait_status(lambda st: st.acked_seq >= seq and not (st.active_seq == seq and st.state == P.BridgeState.WAYPOINT),
                            min(s.step_timeout_s, timeout_ms / 1000.0 + 1.0))
+        self._last_status = st
         if st is None:
             self.stop_robot()
         elif st.reason in (P.Reason.NOT_ARMED, P.Reason.LINK_LOST) and c.health.connected:
@@ -224,6 +271,20 @@ class Go2World(Robot):
         return time.time_ns()
 
     # -- frames ---------------------------------------------------------------------------
+
+    def _settled_frame(self, after_ns: int) -> P.Frame:
+        """The first frame captured after ``after_ns`` whose pose is at rest (or the newest one after
+        ``SETTLE_S``): a stop reaches the motors after the bridge reports the motion's end, and a
+        decision (a STOP check above all) made on a frame of a robot still turning acts on a pose the
+        robot has left by the time the next action starts."""
+        f = self._fresh_frame(after_ns)
+        deadline = time.monotonic() + SETTLE_S
+        while not _at_rest(f.pose) and time.monotonic() < deadline:
+            nxt = self.client.wait_frame(self.client.to_local_ns(f.t_capture_ns), max(0.0, deadline - time.monotonic()))
+            if nxt is None:
+                break
+            f = nxt
+        return f
 
     def _fresh_frame(self, after_ns: int) -> P.Frame:
         c = self.client
@@ -275,3 +336,12 @@ class Go2World(Robot):
         extra = {"room_ids": rooms.astype(np.int16), "room_types": {int(k): v for k, v in info.get("room_types", {}).items()},
                  "room_id": info.get("room_id"), "goal_instance_ids": list(info.get("goal_instance_ids", []))}
         return Truth(ids.astype(np.int32), {int(k): v for k, v in info.get("categories", {}).items()}, extra)
+
+
+def _at_rest(pose: P.Pose) -> bool:
+    return math.hypot(pose.vx, pose.vy) < REST_MPS and abs(pose.yaw_rate) < REST_RADPS
+
+
+def wrap_rad(a: float) -> float:
+    """An angle wrapped to (-pi, pi]."""
+    return math.atan2(math.sin(a), math.cos(a))
