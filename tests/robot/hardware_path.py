@@ -99,9 +99,9 @@ class Proc:
             self.p.terminate()
             try:
                 self.p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
+            except subprocess.TimeoutExpired:  # CycloneDDS's teardown can outlast 5 s on a loaded machine
                 self.p.kill()
-                self.p.wait(timeout=5)
+                self.p.wait(timeout=30)
 
 
 def start_dds_go2(domain: int, goal: str = "chair", time_scale: float = 3.0, state_hz: float = 100.0, seed: int = 0) -> Proc:

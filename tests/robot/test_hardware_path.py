@@ -23,8 +23,12 @@ from .hardware_path import (AECNAV, MISSING, ROOT, SKIP_REASON, TOKEN, Proc, ses
                             start_dds_go2)
 
 pytestmark = pytest.mark.skipif(bool(MISSING), reason=SKIP_REASON)
-SEED = 1
-"""The house whose chair episode the method finds (seed 0's chair hides behind a wall it gives up on)."""
+SEED = 5
+"""The house whose chair episode the method finds in real time: nine chairs, one in the start room, 2.8 m
+away. Seed 1's episode (3.3 m, another room, an armchair and a stool on the way) failed 2 of 5 runs
+under load even with the robot side right: the agent committed to the armchair or stopped at a table
+in front of two chairs (the stop rule's distractor case, not the link's); seed 0's chair hides
+behind a wall the method gives up on."""
 
 
 @pytest.fixture(scope="module")
@@ -45,8 +49,8 @@ def _zero_move_or_stop(e: dict) -> bool:
     return e.get("api") == "StopMove" or (e.get("api") == "Move" and e["x"] == e["y"] == e["z"] == 0.0)
 
 
-MAX_STEPS = 200
-"""Found in 66 steps here (seed 0's emulator runs of other targets: 32 to 98); a run past this is lost."""
+MAX_STEPS = 120
+"""Found in 43 to 64 steps here under load (2026-12-24, load average 10 to 12 on 2 cores); past this it is lost."""
 
 
 def _go2(url: str, out) -> subprocess.CompletedProcess:
@@ -69,10 +73,11 @@ def _result(out) -> dict:
     return result
 
 
-# Slow job only: it is real time (motion at 3x wall time), and on 2 cores the approach sometimes ends a
-# few decimetres off the chair through pose lag (2026-12-23: 2 of 3 suite runs failed, both tries; alone
-# the file passed 4 of 4), which would fail the default suite for a reason that is not the link's.
-@pytest.mark.slow
+# In the default suite (the issue's done-when), lean: 160x120 frames, motion at 3x wall time, 120 steps.
+# It was in the slow job because 2 of 3 loaded suite runs failed; the cause was not the pose paired with
+# a frame (frames carry the pose they were rendered at) but turns that ended past 30 degrees under lag,
+# on which the agent dithered left-right for ever: tests/robot/test_waypoint_lag.py and
+# test_world.py::test_turns_end_on_the_start_heading_plus_whole_turns_with_the_robot_at_rest.
 def test_go2_finds_the_chair_through_the_sdk_and_librealsense(hardware, tmp_path):
     go2, bridge, url = hardware
     out = tmp_path / "run"

@@ -168,7 +168,7 @@ class Go2World(Robot):
         loc = c.to_local_ns
         row = {"step": self._steps, "action": action, "wp": [round(v, 4) for v in wp], "t_sent_ns": sent_ns, "t_done_ns": done_ns,
                "status": None if st is None else [st.state.name, st.reason.name], "frame_no": f.frame_no,
-               "t_capture_ns": loc(f.t_capture_ns), "t_pose_ns": loc(f.t_pose_ns), "t_rx_ns": c.frame_rx_ns,
+               "t_capture_ns": loc(f.t_capture_ns), "t_pose_ns": loc(f.t_pose_ns),
                "frame_pose": [round(f.pose.x, 4), round(f.pose.y, 4), round(f.pose.yaw, 4)],
                "frame_velocity": [round(f.pose.vx, 4), round(f.pose.vy, 4), round(f.pose.yaw_rate, 4)],
                "state_pose": None if state is None else [round(state.pose.x, 4), round(state.pose.y, 4), round(state.pose.yaw, 4)],
