@@ -59,6 +59,7 @@ class EpisodeDiagnostics:
         self.goal_centres = _call(world, "goal_positions", (0, 3))[:, :2]
         self._geodesic = getattr(world, "geodesic_to_goal", None)
         self._goal_ids: np.ndarray | None = None
+        self._goal_lut = np.zeros(1, bool)  # goal instance id -> True, for the per-step pixel count
         self._categories: dict[int, str] = {}
         self.distance_m: list[float] = []
         self.goal_px: list[int] = []
@@ -142,10 +143,14 @@ class EpisodeDiagnostics:
             key = _norm(self.goal)
             ids = listed if listed else [i for i, c in self._categories.items() if _norm(c) == key]
             self._goal_ids = np.asarray(sorted(int(i) for i in ids), dtype=np.int64)
+            # the last entry (False) stands for every id above the goals' and every one below zero
+            self._goal_lut = np.zeros(int(self._goal_ids.max(initial=-1)) + 2, bool)
+            self._goal_lut[self._goal_ids[self._goal_ids >= 0]] = True
         if not len(self._goal_ids):
             return 0
         sub = truth.instance_ids[::_TRUTH_STRIDE, ::_TRUTH_STRIDE]
-        return int(np.isin(sub, self._goal_ids).sum()) * _TRUTH_STRIDE * _TRUTH_STRIDE
+        # a table lookup, not np.isin (which sorts the frame every step)
+        return int(np.count_nonzero(self._goal_lut[np.clip(sub, -1, len(self._goal_lut) - 1)])) * _TRUTH_STRIDE * _TRUTH_STRIDE
 
     def _vote(self, truth: Any, detections: list, assignments: list) -> None:
         """Each detection that joined a cluster votes, per pixel under its mask, for the instance there."""
