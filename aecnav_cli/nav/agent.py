@@ -32,6 +32,7 @@ STAGES = ("perception", "evidence", "mapping", "planning", "scheduling")
 """The per-step timers: the neural networks, belief update, maps, explorer + path planning, decisions."""
 
 _FRONTIER_RETRIES = 3  # frontiers tried per step when the controller reports one unreachable
+_MAX_FACE_TURNS = 6  # turns in a row toward a committed cluster before STOP: 6 x 30 deg face any bearing
 
 
 class Agent:
@@ -54,6 +55,7 @@ class Agent:
         self.last_reason = ""
         """Why the last action was chosen ("initial spin", "explore", "approach cluster 3", "target reached", "no frontiers")."""
         self._snapshot: dict[str, Any] = {}
+        self._face_turns = 0
         self.last_features = None
         self.last_detections: list = []
 
@@ -78,6 +80,7 @@ class Agent:
         self.timer.reset()
         self.steps = 0
         self.last_reason = ""
+        self._face_turns = 0
         self._snapshot = {}
 
     def step(self, obs: Observation) -> Action:
@@ -99,19 +102,42 @@ class Agent:
         with t.stage("scheduling"):
             target = self.evidence.committed()
             stop = self.evidence.should_stop(xy)
-        goal_xy, frontier_xy = None, None
+        goal_xy, frontier_xy, planned = None, None, False
         if stop:
             action, self.last_reason = Action.STOP, f"target reached (cluster {target.id})"
         else:
             stuck_before = getattr(self.controller, "stuck_count", 0)
             with t.stage("planning"):
                 action, goal_xy, frontier_xy = self._navigate(target, xy, yaw)
+            planned = True
             if getattr(self.controller, "stuck_count", 0) > stuck_before:
                 self.last_reason += " (stuck: recovering)"
+            elif self._at_reach_end(target, xy):
+                stop = True
+                action, self.last_reason = Action.STOP, f"target reached (cluster {target.id}, nearest reachable)"
+        if not stop:
+            self._face_turns = 0
+        elif self.nav.evidence.look_at_target and self._face_turns < _MAX_FACE_TURNS:
+            # face the cluster before STOP, so that the last frames' evidence comes from views of it
+            face = getattr(self.controller, "face", None)  # (tests swap in controllers without it)
+            turn = None if face is None else face(target.centroid[:2], xy, yaw, replaces_last=planned)
+            if turn is not None:
+                self._face_turns += 1
+                action, self.last_reason = turn, f"face cluster {target.id}"
         t.end_step()
         self.steps += 1
         self._record(action, features, gate_open, len(detections), goal_xy, frontier_xy)
         return action
+
+    def _at_reach_end(self, target: Cluster | None, xy: np.ndarray) -> bool:
+        """The stop rule with ``reach_stop_m`` for its distance: the approach to ``target`` ended at
+        the reachable cell nearest it (the controller arrived) within reach_stop_m of it."""
+        cfg = self.nav.evidence
+        if target is None or cfg.reach_stop_m <= 0 or not self.last_reason.startswith("approach cluster"):
+            return False
+        if not getattr(self.controller, "arrived", False) or target.distance_xy(xy) > cfg.reach_stop_m:
+            return False
+        return self.evidence.window_holds(target)
 
     def _navigate(self, target: Cluster | None, xy: np.ndarray, yaw: float):
         """The goal point and the action toward it: the committed cluster, else the best frontier."""

@@ -44,6 +44,8 @@ class Controller:
     Attributes:
         path_cells: (P, 2) int global (row, col) of the current plan, agent first, or None.
         blocked: True when the last goal was unreachable (the agent should pick another goal).
+        arrived: True when the last call found the agent at the end of its path: no reachable cell
+            lies nearer the goal (the agent only turns to face it).
         overlay: (N, N) bool, cells found blocked by collisions; planning avoids them.
     """
 
@@ -65,6 +67,7 @@ class Controller:
         self.overlay.fill(False)
         self.path_cells: np.ndarray | None = None
         self.blocked = False
+        self.arrived = False
         self.stuck_count = 0
         self._spun = 0
         self._history: deque = deque(maxlen=self.cfg.stuck_steps)
@@ -93,6 +96,7 @@ class Controller:
             self._remember(agent_xy, agent_yaw_rad, Action.TURN_LEFT)
             return Action.TURN_LEFT
         self._check_bump(agent_xy, agent_yaw_rad, maps)
+        self.arrived = False
         if goal_xy is None:
             self.path_cells, self.blocked = None, True
             return self._remember(agent_xy, agent_yaw_rad, Action.TURN_LEFT)
@@ -111,6 +115,7 @@ class Controller:
         end_xy = path_xy[-1]
         if np.hypot(*(end_xy - agent_xy)) < ARRIVED_M:
             # arrived: face the goal itself (an object beyond the last free cell), else look around
+            self.arrived = True
             to_goal = np.asarray(goal_xy, dtype=np.float64) - agent_xy
             if np.hypot(*to_goal) < ARRIVED_M:
                 return self._remember(agent_xy, agent_yaw_rad, Action.TURN_LEFT)
@@ -125,6 +130,21 @@ class Controller:
             action = self._turn_to(self._escape_yaw, agent_yaw_rad, Action.MOVE_FORWARD)
             if action == Action.MOVE_FORWARD:
                 self._escape_yaw = None
+        return self._remember(agent_xy, agent_yaw_rad, action)
+
+    def face(self, point_xy: np.ndarray, agent_xy, agent_yaw_rad: float, replaces_last: bool = False) -> Action | None:
+        """The turn toward ``point_xy`` ((2,) world metres), or None when the heading is within half a
+        turn of it (or the agent stands on it). The turn is remembered as the step's action, in place
+        of this step's ``toward`` action when ``replaces_last``, so stuck and bump checks see it."""
+        agent_xy = np.asarray(agent_xy, dtype=np.float64)
+        d = np.asarray(point_xy, dtype=np.float64)[:2] - agent_xy
+        if np.hypot(*d) < 1e-6:
+            return None
+        action = self._turn_to(math.atan2(d[1], d[0]), agent_yaw_rad, Action.STOP)
+        if action == Action.STOP:
+            return None
+        if replaces_last and self._history:
+            self._history.pop()
         return self._remember(agent_xy, agent_yaw_rad, action)
 
     def _bumped(self, yaw: float) -> bool:

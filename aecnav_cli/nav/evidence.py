@@ -412,4 +412,9 @@ class Evidence:
         c = self.committed()
         if c is None or c.distance_xy(agent_xy) > self.cfg.stop_distance:
             return False
+        return self.window_holds(c)
+
+    def window_holds(self, c: Cluster) -> bool:
+        """The belief half of the stop rule: ``c`` was confident in >= stop_hits of the last
+        stop_window frames (fusion=none: always)."""
         return self.cfg.fusion == "none" or sum(c.history) >= self.cfg.stop_hits

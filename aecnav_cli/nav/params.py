@@ -43,6 +43,15 @@ class EvidenceConfig(_Bounded):
     stop_window: int = Field(5, ge=1, le=10_000, description="length of the stability window, in frames")
     stop_hits: int = Field(2, ge=1, description="frames of the window in which the belief must exceed tau_stop to STOP")
     stop_distance: float = Field(0.5, gt=0.0, description="STOP only within this distance (m, top-down) of the committed cluster's nearest point")
+    reach_stop_m: float = Field(
+        0.9, ge=0.0, le=5.0,
+        description="the stop rule's distance also holds where the path to the committed cluster ends (no reachable cell lies "
+        "nearer it) within this distance (m, top-down) of its nearest point: an object on a counter or a desk cannot be "
+        "approached to within stop_distance (ApexNav stops at its approach point; 0.9 m is VLFM's stop radius, "
+        "inside Habitat's 1 m view-point radius; not in the paper; 0 = off)")
+    look_at_target: bool = Field(
+        True, description="when the stop rule holds but the committed cluster lies outside the heading's half turn, turn "
+        "to face it first, so that the frames before STOP see it (not in the paper; False = off)")
     use_confuser: bool = Field(True, description="use the confuser branch of Eq. 6 (Table V)")
     use_miss: bool = Field(True, description="use the miss term of Eq. 7 (Table V)")
     fusion: Literal["logodds", "average", "none"] = Field(
