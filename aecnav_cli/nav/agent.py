@@ -120,7 +120,7 @@ class Agent:
         elif self.nav.evidence.look_at_target and self._face_turns < _MAX_FACE_TURNS:
             # face the cluster before STOP, so that the last frames' evidence comes from views of it
             face = getattr(self.controller, "face", None)  # (tests swap in controllers without it)
-            turn = None if face is None else face(target.centroid[:2], xy, yaw, replaces_last=planned)
+            turn = None if face is None else face(target.approach_points_w[:, :2].mean(axis=0), xy, yaw, replaces_last=planned)
             if turn is not None:
                 self._face_turns += 1
                 action, self.last_reason = turn, f"face cluster {target.id}"

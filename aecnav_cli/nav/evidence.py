@@ -207,6 +207,11 @@ class Cluster:
     label_scores: dict = field(default_factory=dict)
     """Label -> summed score; the goal's label is the goal name."""
     last_seen_frame: int = -1
+    goal_points_w: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    """(M, 3) world points of its goal-dominated detections alone (s_g >= s_conf + delta), voxel-downsampled
+    and capped: a cluster that absorbed a neighbouring object (a sink beside the toilet) keeps where the goal is."""
+    approach_goal_points: bool = False
+    """Measure the approach and the stop distance to ``goal_points_w`` when it has points (``approach_points: goal``)."""
     _tree: cKDTree | None = field(default=None, repr=False)
 
     @property
@@ -231,14 +236,21 @@ class Cluster:
             self._tree = cKDTree(self.points_w)
         return self._tree
 
+    @property
+    def approach_points_w(self) -> np.ndarray:
+        """(K, 3) the points the approach goes to and the stop rule measures: the goal-dominated
+        detections' points with ``approach_goal_points`` (while there are any), else every point."""
+        return self.goal_points_w if self.approach_goal_points and len(self.goal_points_w) else self.points_w
+
     def distance_xy(self, xy: np.ndarray) -> float:
-        """Top-down distance from ``xy`` (2,) to the nearest point, metres."""
-        return float(np.min(np.linalg.norm(self.points_w[:, :2] - np.asarray(xy, float)[:2], axis=1)))
+        """Top-down distance from ``xy`` (2,) to the nearest approach point, metres."""
+        return float(np.min(np.linalg.norm(self.approach_points_w[:, :2] - np.asarray(xy, float)[:2], axis=1)))
 
     def nearest_point_xy(self, xy: np.ndarray) -> np.ndarray:
-        """(2,) the top-down position of the point nearest to ``xy``."""
-        i = int(np.argmin(np.linalg.norm(self.points_w[:, :2] - np.asarray(xy, float)[:2], axis=1)))
-        return self.points_w[i, :2].copy()
+        """(2,) the top-down position of the approach point nearest to ``xy``."""
+        pts = self.approach_points_w
+        i = int(np.argmin(np.linalg.norm(pts[:, :2] - np.asarray(xy, float)[:2], axis=1)))
+        return pts[i, :2].copy()
 
 
 class Evidence:
@@ -258,6 +270,7 @@ class Evidence:
         self._next_id = 0
         self._committed_id: int | None = None
         self._rng = np.random.default_rng(0)
+        self._goal_rng = np.random.default_rng(1)  # its own stream: the clusters' points do not depend on approach_points
         self.last_assignments: list[int | None] = []
         """Per detection of the last frame, the id of the cluster it joined (None: dropped, no points)."""
 
@@ -283,7 +296,7 @@ class Evidence:
                 continue
             cluster, rho = self._associate(pts)
             self.last_assignments[i] = cluster.id
-            self._observe(cluster, det)
+            self._observe(cluster, det, pts)
             matched.add(cluster.id)
             if cfg.fusion == "logodds":
                 dl[cluster.id] = dl.get(cluster.id, 0.0) + semantic_term(det.goal_score, det.confuser_score, rho, cfg)
@@ -311,7 +324,8 @@ class Evidence:
         return voxel_downsample(remove_outliers(pts, cfg.outlier_std), cfg.voxel_size)
 
     def _new_cluster(self, pts: np.ndarray) -> Cluster:
-        c = Cluster(id=self._next_id, points_w=pts, history=deque(maxlen=self.cfg.stop_window))
+        c = Cluster(id=self._next_id, points_w=pts, history=deque(maxlen=self.cfg.stop_window),
+                    approach_goal_points=self.cfg.approach_points == "goal")
         self._next_id += 1
         self.clusters.append(c)
         self._cap(c)
@@ -348,12 +362,16 @@ class Evidence:
             c.points_w = c.points_w[self._rng.choice(len(c.points_w), n, replace=False)]
         c._tree = None
 
-    def _observe(self, c: Cluster, det: Detection) -> None:
+    def _observe(self, c: Cluster, det: Detection, pts: np.ndarray) -> None:
         c.n_obs += 1
         c.last_seen_frame = self.frame
         c.goal_score_sum += det.goal_score
         if det.goal_score >= det.confuser_score + self.cfg.delta - _EPS:
             c.n_goal += 1
+            if self.cfg.approach_points == "goal":
+                gp = voxel_downsample(np.concatenate([c.goal_points_w, pts]), self.cfg.voxel_size)
+                n = self.cfg.max_points_per_cluster
+                c.goal_points_w = gp[self._goal_rng.choice(len(gp), n, replace=False)] if len(gp) > n else gp
         elif det.confuser_score >= det.goal_score + self.cfg.delta - _EPS:
             c.n_confuser += 1
         c.label_scores[self.goal] = c.label_scores.get(self.goal, 0.0) + det.goal_score
@@ -369,7 +387,7 @@ class Evidence:
                     pts = self.instance_points(det, obs)
                     if len(pts):
                         c = self._new_cluster(pts)
-                        self._observe(c, det)
+                        self._observe(c, det, pts)
                         self._committed_id = c.id
                         break
         for c in self.clusters:

@@ -49,6 +49,11 @@ class EvidenceConfig(_Bounded):
         "nearer it) within this distance (m, top-down) of its nearest point: an object on a counter or a desk cannot be "
         "approached to within stop_distance (ApexNav stops at its approach point; 0.9 m is VLFM's stop radius, "
         "inside Habitat's 1 m view-point radius; not in the paper; 0 = off)")
+    approach_points: Literal["goal", "all"] = Field(
+        "goal", description="goal: the approach goes to, and the stop distance is measured to, the nearest point of the "
+        "committed cluster's goal-dominated detections (s_g >= s_conf + delta), so a cluster that absorbed a neighbouring "
+        "object (a sink beside the toilet) is approached at the goal's side; all: its nearest point of any detection (the "
+        "paper's 'the cluster'; not in the paper's words either way)")
     look_at_target: bool = Field(
         True, description="when the stop rule holds but the committed cluster lies outside the heading's half turn, turn "
         "to face it first, so that the frames before STOP see it (not in the paper; False = off)")

@@ -21,3 +21,7 @@ variants:
   - {name: w/o segment splitting, group: selection rules, set: {nav.explore.segment_radius: 100.0}}
   # G's viewpoints every 0.75 m counted forward from the agent (the default counts them back from the frontier end)
   - {name: viewpoints counted from the agent, group: selection rules, set: {nav.explore.viewpoint_anchor: agent}}
+  # the end of the approach (issue 31): stopping at the nearest reachable cell and facing the cluster, each turned off once
+  - {name: w/o stop at the nearest reachable cell, group: approach, set: {nav.evidence.reach_stop_m: 0.0}}
+  - {name: w/o facing the target, group: approach, set: {nav.evidence.look_at_target: false}}
+  - {name: approach any point of the cluster, group: approach, set: {nav.evidence.approach_points: all}}

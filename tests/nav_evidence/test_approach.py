@@ -80,3 +80,31 @@ def test_an_object_on_a_counter_ends_in_stop_at_the_nearest_reachable_cell(reach
     else:
         assert Action.STOP not in actions  # it stands at the counter, turning, to the end of the budget
         assert agent.last_reason.startswith("approach cluster")
+
+
+TOILET = ((2.8, -0.25, 0.0), (3.2, 0.25, 0.8))
+SINK = ((2.8, 0.32, 0.0), (3.2, 0.72, 0.9))  # 7 cm beside the toilet: its detections join the toilet's cluster
+
+
+@pytest.mark.parametrize("approach_points", ["goal", "all"])
+def test_a_cluster_that_absorbed_a_neighbour_is_approached_at_the_goal_side(approach_points):
+    from aecnav_cli.nav.evidence import Evidence
+    from aecnav_cli.nav.params import EvidenceConfig
+
+    from .scene import det, frame, pose
+
+    obs, ids = frame([TOILET, SINK], pose(0.0, 0.2))
+    ev = Evidence(EvidenceConfig(approach_points=approach_points))
+    for _ in range(2):
+        ev.update([det(ids, 1, 0.8, 0.2), det(ids, 2, 0.45, 0.75, "sink")], obs, True)
+    assert len(ev.clusters) == 1  # one cluster holds both objects (r_assoc = 0.75 m)
+    c = ev.clusters[0]
+    assert c.n_goal == 2 and c.n_confuser == 2
+    north = np.array([3.0, 1.3])  # an agent beyond the sink
+    y_goal = c.nearest_point_xy(north)[1]
+    if approach_points == "goal":
+        assert y_goal <= TOILET[1][1] + 0.05  # a toilet point: the agent walks round to the toilet
+        assert c.distance_xy(north) > 1.3 - TOILET[1][1] - 0.1
+    else:
+        assert y_goal >= SINK[0][1] - 0.05  # a sink point: the agent stops by the sink
+        assert c.distance_xy(north) < 1.3 - SINK[0][1] + 0.1
