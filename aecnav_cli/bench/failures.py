@@ -84,6 +84,12 @@ def _goal_clusters_line(d: dict[str, Any]) -> str:
             f"{_belief_path(best)}, {_evidence(best)} ({view})")
 
 
+def _within(sr: dict[str, Any]) -> str:
+    """The stop rule's distance test in words: ``0.5 m`` or ``0.5 m (0.9 m at the path's end)``."""
+    reach = sr.get("reach_stop_m") or 0.0
+    return f"{sr.get('stop_distance_m')} m" + (f" ({reach} m at the path's end)" if reach > 0 else "")
+
+
 def stop_rule_line(d: dict[str, Any], final_run: bool = True) -> str | None:
     """Why the stop rule did not hold: ``stop rule: confident but farther than 0.5 m ... in 363 of 363 committed steps``."""
     sr = d.get("stop_rule")
@@ -95,10 +101,10 @@ def stop_rule_line(d: dict[str, Any], final_run: bool = True) -> str | None:
         return "stop rule: no cluster committed in those steps"
     bits = []
     if part.get("confident_but_far"):
-        bits.append(f"confident but farther than {sr['stop_distance_m']} m from the cluster in {part['confident_but_far']} "
+        bits.append(f"confident but farther than {_within(sr)} from the cluster in {part['confident_but_far']} "
                     f"(nearest {_m(part.get('min_cluster_m'))})")
     if part.get("near_not_confident"):
-        bits.append(f"within {sr['stop_distance_m']} m but confident in fewer than {sr['stop_hits']} of the window's frames "
+        bits.append(f"within {_within(sr)} but confident in fewer than {sr['stop_hits']} of the window's frames "
                     f"in {part['near_not_confident']}")
     if part.get("near_and_confident"):
         bits.append(f"both tests held in {part['near_and_confident']}")
@@ -114,11 +120,11 @@ def _stop_clause(d: dict[str, Any]) -> str:
         return ""
     far, unsure = part.get("confident_but_far", 0), part.get("near_not_confident", 0)
     if far >= unsure and far:
-        return (f"; confident in {far} of {n} committed steps but never within {sr.get('stop_distance_m')} m of the cluster "
+        return (f"; confident in {far} of {n} committed steps but never within {_within(sr)} of the cluster "
                 f"(nearest {_m(part.get('min_cluster_m'))})" if not part.get("near_and_confident") and not unsure else
-                f"; farther than {sr.get('stop_distance_m')} m from the cluster in {far} of {n} committed steps")
+                f"; farther than {_within(sr)} from the cluster in {far} of {n} committed steps")
     if unsure:
-        return f"; within {sr.get('stop_distance_m')} m of the cluster but not confident enough in {unsure} of {n} committed steps"
+        return f"; within {_within(sr)} of the cluster but not confident enough in {unsure} of {n} committed steps"
     return ""
 
 

@@ -72,6 +72,8 @@ class EpisodeDiagnostics:
         self._clusters: dict[int, Any] = {}
         self.cluster_m: list[float] = []  # per step, top-down metres to the committed cluster's nearest point (nan: none)
         self.confident: list[bool] = []  # per step, the stop rule's belief test held for the committed cluster
+        self.near: list[bool] = []  # per step, the stop rule's distance test held (stop_distance, or reach_stop_m at a path's end)
+        self._reach_stop_m = 0.0
         self._stop_cfg: tuple[float, int] | None = None  # (stop_distance, stop_hits) of the agent's evidence settings
 
     # -- the observer ------------------------------------------------------------------------
@@ -102,7 +104,7 @@ class EpisodeDiagnostics:
         if cid is not None:
             span = self._committed_steps.setdefault(cid, [step, step])
             span[1] = step
-        self._stop_rule(evidence, committed, xy)
+        self._stop_rule(evidence, committed, xy, getattr(agent, "controller", None))
         self._last = {"step": step, "obs": obs, "stop": action == Action.STOP, "committed": cid,
                       "cluster": committed if cid is not None else None, "xy": xy}
 
@@ -111,17 +113,23 @@ class EpisodeDiagnostics:
 
     # -- per step ----------------------------------------------------------------------------
 
-    def _stop_rule(self, evidence: Any, committed: Any, xy: np.ndarray) -> None:
-        """The two tests of the stop rule for the committed cluster: its distance, and its window of confident frames."""
+    def _stop_rule(self, evidence: Any, committed: Any, xy: np.ndarray, controller: Any) -> None:
+        """The two tests of the stop rule for the committed cluster: its distance (within stop_distance, or
+        within reach_stop_m where the path to it ended), and its window of confident frames."""
         cfg = getattr(evidence, "cfg", None)
         if self._stop_cfg is None and cfg is not None and hasattr(cfg, "stop_distance"):
             self._stop_cfg = (float(cfg.stop_distance), int(getattr(cfg, "stop_hits", 1)))
+            self._reach_stop_m = float(getattr(cfg, "reach_stop_m", 0.0) or 0.0)
         dist = getattr(committed, "distance_xy", None)
         if dist is None or self._stop_cfg is None:
             self.cluster_m.append(math.nan)
+            self.near.append(False)
             self.confident.append(False)
             return
-        self.cluster_m.append(float(dist(xy)))
+        d = float(dist(xy))
+        arrived = bool(getattr(controller, "arrived", False))
+        self.cluster_m.append(d)
+        self.near.append(d <= self._stop_cfg[0] or (self._reach_stop_m > 0 and arrived and d <= self._reach_stop_m))
         self.confident.append(sum(getattr(committed, "history", ()) or ()) >= self._stop_cfg[1])
 
     def _distance(self, xy: np.ndarray) -> float:
@@ -253,7 +261,7 @@ class EpisodeDiagnostics:
         dc = np.asarray(self.cluster_m, float)
         conf = np.asarray(self.confident, bool)
         committed = np.isfinite(dc)
-        near = committed & (dc <= stop_m)
+        near = committed & np.asarray(self.near, bool)
 
         def counts(sl: slice) -> dict[str, Any]:
             c, nr, cf = committed[sl], near[sl], conf[sl]
@@ -261,7 +269,8 @@ class EpisodeDiagnostics:
                     "confident_but_far": int((c & cf & ~nr).sum()), "near_not_confident": int((nr & ~cf).sum()),
                     "min_cluster_m": _r(dc[sl][c].min()) if c.any() else None}
 
-        return {"stop_distance_m": stop_m, "stop_hits": hits, "episode": counts(slice(0, len(dc))),
+        return {"stop_distance_m": stop_m, "reach_stop_m": self._reach_stop_m, "stop_hits": hits,
+                "episode": counts(slice(0, len(dc))),
                 "final_run": counts(slice(run_start, len(dc))) if run_start < len(dc) else None,
                 "final_cluster_m": _r(dc[-1]) if len(dc) and math.isfinite(dc[-1]) else None}
 
@@ -311,7 +320,9 @@ class EpisodeDiagnostics:
 def _nearest_cluster_point(cluster: Any, xy: np.ndarray, stop_cfg: tuple[float, int] | None) -> dict[str, Any] | None:
     """The cluster's point nearest to ``xy`` top-down (what the stop distance is measured to): its xy, its height
     ``z_m`` (a point near 0 lies on the floor) and how many of the cluster's points lie within the stop distance."""
-    pts = getattr(cluster, "points_w", None)
+    pts = getattr(cluster, "approach_points_w", None)  # the points the stop distance is measured to
+    if pts is None:
+        pts = getattr(cluster, "points_w", None)
     if pts is None or not len(pts):
         return None
     pts = np.asarray(pts, float)

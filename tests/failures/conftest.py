@@ -1,7 +1,7 @@
 """Small real episodes with forced outcomes, run once per session, for the diagnostics and the failure report.
 
 - ``stuck``: the agent starts on the goal's nearest view point, facing it, with a stop distance it can
-  never reach (``nav.evidence.stop_distance=0.01``): it commits to the goal and stands beside it until
+  never reach (``nav.evidence.stop_distance=0.01``, and no stop at its path's end: ``reach_stop_m=0``): it commits to the goal and stands beside it until
   the budget runs out.
 - ``distractor``: the oracle detector returns, every frame, a false positive on an unrelated object
   scored as the goal (``detector.fp_*``): the agent commits to it and stops there, far from the goal.
@@ -19,7 +19,7 @@ from aecnav_cli.bench import results as R
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["sim.width=160", "sim.height=120", "run.workers=1", "sim.num_scenes=2"]
-STUCK = SMALL + ["nav.evidence.stop_distance=0.01", "nav.control.max_steps=80"]
+STUCK = SMALL + ["nav.evidence.stop_distance=0.01", "nav.evidence.reach_stop_m=0", "nav.control.max_steps=80"]
 DISTRACTOR = SMALL + ["detector.fp_rate=1.0", "detector.fp_object_share=1.0", "detector.fp_goal_score_low=0.97",
                       "detector.fp_goal_score_high=0.99", "detector.fp_confuser_score_max=0.0", "nav.control.max_steps=60"]
 STUCK_EPISODE, DISTRACTOR_EPISODE = 2, 2  # indices into the two-house set whose forced outcome these give

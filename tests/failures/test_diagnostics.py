@@ -26,7 +26,7 @@ def test_stuck_episode_shows_the_agent_standing_at_the_goal_it_committed_to(forc
     assert c["belief_max"] == max(b for _, b in c["belief_history"])
     # the forced cause: a stop distance of 0.01 m is never met, whatever the belief
     rule = d["stop_rule"]
-    assert rule["stop_distance_m"] == 0.01 and rule["final_run"]["near_and_confident"] == 0
+    assert rule["stop_distance_m"] == 0.01 and rule["reach_stop_m"] == 0.0 and rule["final_run"]["near_and_confident"] == 0
     assert rule["final_run"]["confident_but_far"] > 0 and rule["final_run"]["min_cluster_m"] > 0.01
 
 

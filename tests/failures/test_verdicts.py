@@ -89,6 +89,8 @@ def test_stuck_at_the_goal_names_the_test_of_the_stop_rule_that_failed():
     unsure = {**far, "confident_but_far": 0, "near_not_confident": 300, "min_cluster_m": 0.3}
     rec["diagnostics"]["stop_rule"].update(final_run=unsure, episode=unsure)
     assert "but not confident enough in 300 of 363" in explain(rec)["verdict"]
+    rec["diagnostics"]["stop_rule"].update(final_run=far, episode=far, reach_stop_m=0.9)  # the path's-end test on
+    assert "never within 0.5 m (0.9 m at the path's end) of the cluster" in explain(rec)["verdict"]
 
 
 def test_a_stop_for_the_goal_made_by_a_look_alike_part_of_its_cluster_is_the_methods_failure():
