@@ -6,8 +6,9 @@
 
 Runs a fixed action sequence (forward, forward, left, forward, right, ...) through ``--scenes``
 houses of the default episode set and times each ``world.act`` with the read of its ``obs.rgb``
-(the world shades the colour on that read; a step whose colour nobody reads, as with oracle
-perception, is reported too); ``--threads 1`` pins open3d's ray casting to one core (the target:
+(the world shades the colour on that read, or, after a read frame, with the next frame's geometry); the
+same actions are then stepped again with no colour read, for the step of a run whose colour nobody reads
+(oracle perception); ``--threads 1`` pins open3d's ray casting to one core (the target:
 100 steps/s at 640x480 on one core). Also times the oracle encoder and detector on the same frames,
 and the generation of the default 100-episode set.
 The world's frame cache is off (``--frame-cache-mb 0``) unless asked for: this measures rendering,
@@ -103,26 +104,31 @@ COMPARE_KINDS = {"raster": {"renderer": "raster"}, "raycast": {"renderer": "rayc
 
 def compare_renderers(kinds: list[str], settings, steps: int, pattern: list) -> dict:
     """Step one world per renderer of ``kinds`` through the same actions in lockstep (the order rotated each step);
-    per renderer the median wall and CPU ms of a step with its colour read, and of the step alone."""
+    per renderer the median wall and CPU ms of a step with its colour read, and of a step in a run that reads no
+    colour (the same actions again: the rasteriser draws a read frame's successor with its colour, so a step whose
+    colour nobody reads is timed in a run of such steps)."""
     from aecnav_plugins.sims.procedural.world import ProceduralWorld
 
     worlds = {k: ProceduralWorld(settings.model_copy(update=COMPARE_KINDS[k])) for k in kinds}
     times = {k: {"step": [], "cpu": [], "bare": []} for k in kinds}
     episodes = next(iter(worlds.values())).episodes()
-    for e in episodes:
-        for w in worlds.values():
-            w.reset(e, 0).rgb  # compile, build buffers and the house outside the timing
-        for i in range(steps):
-            order = kinds[i % len(kinds):] + kinds[:i % len(kinds)]
-            for k in order:
-                t, tc = time.perf_counter(), time.process_time()
-                obs = worlds[k].act(pattern[i % len(pattern)])
-                t1 = time.perf_counter()
-                obs.rgb
-                t2, tc2 = time.perf_counter(), time.process_time()
-                times[k]["step"].append((t2 - t) * 1e3)
-                times[k]["cpu"].append((tc2 - tc) * 1e3)
-                times[k]["bare"].append((t1 - t) * 1e3)
+    for read in (True, False):
+        for e in episodes:
+            for w in worlds.values():
+                obs = w.reset(e, 0)
+                if read:
+                    obs.rgb  # compile, build buffers and the house outside the timing
+            for i in range(steps):
+                order = kinds[i % len(kinds):] + kinds[:i % len(kinds)]
+                for k in order:
+                    t, tc = time.perf_counter(), time.process_time()
+                    obs = worlds[k].act(pattern[i % len(pattern)])
+                    if read:
+                        obs.rgb
+                        times[k]["step"].append((time.perf_counter() - t) * 1e3)
+                        times[k]["cpu"].append((time.process_time() - tc) * 1e3)
+                    else:
+                        times[k]["bare"].append((time.perf_counter() - t) * 1e3)
     kind_of = {k: type(w.scene(episodes[0].scene_id).renderer).__name__ for k, w in worlds.items()}
     for w in worlds.values():
         w.close()
@@ -214,10 +220,18 @@ def main() -> None:
             t = time.perf_counter()
             det.detect(obs, f)
             det_ms.append((time.perf_counter() - t) * 1e3)
+    bare_ms, bare_cpu_ms = [], []  # the same actions in a run that reads no colour (oracle perception)
+    for e in episodes:
+        world.reset(e, 0)
+        for k in range(args.steps):
+            t, tc = time.perf_counter(), time.process_time()
+            world.act(pattern[k % len(pattern)])
+            bare_ms.append((time.perf_counter() - t) * 1e3)
+            bare_cpu_ms.append((time.process_time() - tc) * 1e3)
     step = float(np.median(step_ms))
     step_cpu = float(np.median(step_cpu_ms))
     cast = float(np.median(cast_ms))
-    bare = float(np.median(np.subtract(step_ms, colour_ms)))
+    bare = float(np.median(bare_ms))
     fc = world.frame_cache
     result = {
         "benchmark": "sim_speed", "renderer": settings.renderer,
@@ -227,6 +241,7 @@ def main() -> None:
         "frame_cache_mb": settings.frame_cache_mb, "frame_cache_hit_rate": round(fc.hit_rate, 4),
         "raycast_ms_median": round(cast, 2), "raycast_share": round(cast / step, 3),
         "colour_ms_median": round(float(np.median(colour_ms)), 2), "step_without_colour_ms_median": round(bare, 2),
+        "step_without_colour_cpu_ms_median": round(float(np.median(bare_cpu_ms)), 2),
         "oracle_encoder_ms_median": round(float(np.median(enc_ms)), 2), "oracle_detector_ms_median": round(float(np.median(det_ms)), 2),
         "episode_set_generation_s": round(gen_s, 2), "episode_set_size": n_eps,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cpus", "load_avg_1min": round(os.getloadavg()[0], 2),
@@ -235,7 +250,7 @@ def main() -> None:
           f"{args.width}x{args.height}, {args.threads or 'all'} rendering thread(s)")
     print(f"CPU time: {step_cpu:.1f} ms/step median -> {1e3 / step_cpu:.1f} steps per CPU second; "
           f"frame cache ({settings.frame_cache_mb:g} MB) hit rate {100 * fc.hit_rate:.1f} %")
-    print(f"ray casting: {cast:.1f} ms median ({100 * cast / step:.0f} % of a step); colour shading {result['colour_ms_median']} ms")
+    print(f"ray casting: {cast:.1f} ms median ({100 * cast / step:.0f} % of a step); colour read {result['colour_ms_median']} ms")
     print(f"a step whose colour nobody reads (oracle perception): {bare:.1f} ms median -> {1e3 / bare:.1f} steps/s")
     print(f"oracle encoder {result['oracle_encoder_ms_median']} ms, detector {result['oracle_detector_ms_median']} ms per frame")
     print(f"default episode set ({n_eps} episodes, {ProceduralSettings().num_scenes} houses) generated in {gen_s:.1f} s")

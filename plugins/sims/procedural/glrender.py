@@ -2,7 +2,12 @@
 
 One draw writes planar depth, instance and room ids (the geometry pass); the colour is a second draw
 of the same triangles, run when the frame's RGB is first read (`GLDeferredRgb`), which tests against
-the geometry pass's depth buffer so each pixel is shaded once. Both shaders are in `glshaders.py`.
+the geometry pass's depth buffer so each pixel is shaded once. Where the previous frame's colour was
+read (a run whose perception or recorder reads every frame's RGB), the next frame draws its colour in
+the same pass as its geometry instead (four targets, one rasterisation: a step with its colour read
+costs one pass, not two); a frame drawn so and never read just leaves its colour unread. Every pass
+tests depth with ``<=``, so whichever pass drew it, a pixel shows the last-drawn of the surfaces
+nearest it, and a frame is the same bits either way. The shaders are in `glshaders.py`.
 
 The projection puts the centre of pixel column u at image x = u (``CameraIntrinsics``: cx = (W - 1) / 2),
 as the ray caster's rays do, and the depth written is the interpolated camera-frame z, so depth stays
@@ -22,12 +27,13 @@ import os
 import sys
 import threading
 
+import cv2
 import numpy as np
 
 from aecnav_cli.kinds import CameraIntrinsics
 from aecnav_plugins.sims.procedural.glcull import select_triangles, triangle_boxes, visible_cells, wall_blocks
 from aecnav_plugins.sims.procedural.glmesh import LOOKUP_ROOM, outward_corners, triangle_rooms, vertex_data
-from aecnav_plugins.sims.procedural.glshaders import COLOUR, GEOMETRY, VERTEX
+from aecnav_plugins.sims.procedural.glshaders import FRAGMENT, VERTEX
 from aecnav_plugins.sims.procedural.mesh import HouseMesh
 from aecnav_plugins.sims.procedural.render import Renderer
 
@@ -146,25 +152,29 @@ def make_renderer(kind: str, mesh: HouseMesh, room_grid: np.ndarray, nthreads: i
     return Renderer(mesh, room_grid, nthreads, adaptive)
 
 
-_PROGRAMS: dict = {}  # id(context) -> ([geometry program: room per triangle, room per pixel], [colour program of each texture])
+_PROGRAMS: dict = {}  # (id(context), geo, col, lookup, tex) -> program (`_program`)
 
 
-def _define(src: str, name: str, value: int) -> str:
-    return src.replace("#version 330\n", f"#version 330\n#define {name} {value}\n", 1)
+def _fragment(geo: bool, col: bool, lookup: int = 0, tex: int = 0) -> str:
+    """`FRAGMENT` with its switches defined: the geometry outputs, the colour output, the room per pixel, the texture."""
+    defines = (f"#define GEO {int(geo)}\n#define COL {int(col)}\n#define COL_AT {3 if geo else 0}\n"
+               f"#define LOOKUP {lookup}\n#define TEX {tex}\n")
+    return FRAGMENT.replace("#version 330\n", "#version 330\n" + defines, 1)
 
 
-def _programs(ctx):
-    """The context's shader programs, compiled once: the geometry pass with the room per triangle and per pixel,
-    and the colour pass once per texture (llvmpipe runs both sides of a branch that differs across a SIMD group,
-    so a program of its own for each case does each pixel's work alone)."""
-    if id(ctx) not in _PROGRAMS:
-        geo = [ctx.program(vertex_shader=VERTEX, fragment_shader=_define(GEOMETRY, "LOOKUP", k)) for k in (0, 1)]
-        col = [ctx.program(vertex_shader=VERTEX, fragment_shader=_define(COLOUR, "TEX", k)) for k in range(N_TEXTURES)]
-        for prog in (*geo, *col):
-            prog["Camera"].binding = 0
-        geo[1]["room_grid"].value = 0  # texture unit 0
-        _PROGRAMS[id(ctx)] = (geo, col)
-    return _PROGRAMS[id(ctx)]
+def _program(ctx, geo: bool, col: bool, lookup: int, tex: int):
+    """The context's program of one pass and triangle group, compiled on first use: the geometry pass per room
+    look-up (2), the colour pass per texture (9), both in one pass per (room look-up, texture) group (18).
+    llvmpipe runs both sides of a branch that differs across a SIMD group, so a program of its own for each case
+    does each pixel's work alone; compiled on demand, a run that never reads a colour compiles no colour program."""
+    key = (id(ctx), bool(geo), bool(col), int(lookup) if geo else 0, int(tex) if col else 0)
+    if key not in _PROGRAMS:
+        prog = ctx.program(vertex_shader=VERTEX, fragment_shader=_fragment(*key[1:]))
+        prog["Camera"].binding = 0
+        if geo and lookup:
+            prog["room_grid"].value = 0  # texture unit 0
+        _PROGRAMS[key] = prog
+    return _PROGRAMS[key]
 
 
 class GLRenderer(Renderer):
@@ -194,6 +204,8 @@ class GLRenderer(Renderer):
         self._gl_mesh: tuple | None = None  # the house's GL buffers, made on the first render (`_mesh_buffers`)
         self._size: tuple[int, int] | None = None
         self._drawn = None  # (camera, pose bytes) of the geometry pass the depth buffer holds
+        self._coloured = None  # (camera, pose bytes) of the colour the colour target holds
+        self._last_rgb: GLDeferredRgb | None = None  # the colour of the last frame `render_deferred` drew
 
     def _mesh_buffers(self) -> None:
         """Make the house's vertex, index, uniform buffers and room texture if they are not made (about 1.5 MB
@@ -201,22 +213,26 @@ class GLRenderer(Renderer):
         if self._gl_mesh is not None:
             return
         ctx, mesh = self.ctx, self.mesh
-        self._geo, self._col = _programs(ctx)
         floats, ints = vertex_data(mesh, outward_corners(mesh), self._tri_rooms, self._order)
         self._vbo_f, self._vbo_i = ctx.buffer(floats.tobytes()), ctx.buffer(ints.tobytes())
         self._ibo = ctx.buffer(np.arange(len(self._index), dtype=np.int32).tobytes())
         self._culled = False  # whether the index buffer holds a culled list (else every triangle)
         self._counts[:] = self._all_counts
         self._ubo = ctx.buffer(reserve=24 * 4)
-        content = [(self._vbo_f, "3f 3f 3f", "pos", "normal", "albedo"), (self._vbo_i, "3i", "tex_inst")]
-        self._vao_geo = [ctx.vertex_array(p, content, index_buffer=self._ibo, index_element_size=4, skip_errors=True)
-                         for p in self._geo]
-        self._vao_col = [ctx.vertex_array(p, content, index_buffer=self._ibo, index_element_size=4, skip_errors=True)
-                         for p in self._col]
+        self._vaos: dict = {}  # (geo, col, lookup, tex) -> vertex array of that program (`_vao`)
         grid = np.ascontiguousarray(self.room_grid.astype(np.int32))
         self._rooms = ctx.texture((grid.shape[1], grid.shape[0]), 1, grid.tobytes(), dtype="i4")
         self._rooms.filter = (ctx.NEAREST, ctx.NEAREST)
-        self._gl_mesh = (*self._vao_geo, *self._vao_col, self._vbo_f, self._vbo_i, self._ibo, self._ubo, self._rooms)
+        self._gl_mesh = (self._vbo_f, self._vbo_i, self._ibo, self._ubo, self._rooms)
+
+    def _vao(self, geo: bool, col: bool, lookup: int, tex: int):
+        """The vertex array of one program (`_program`) over the house's buffers, made on first use."""
+        key = (geo, col, lookup, tex)
+        if key not in self._vaos:
+            content = [(self._vbo_f, "3f 3f 3f", "pos", "normal", "albedo"), (self._vbo_i, "3i", "tex_inst")]
+            self._vaos[key] = self.ctx.vertex_array(_program(self.ctx, *key), content, index_buffer=self._ibo,
+                                                    index_element_size=4, skip_errors=True)
+        return self._vaos[key]
 
     @_made_current
     def release_buffers(self) -> None:
@@ -227,18 +243,19 @@ class GLRenderer(Renderer):
             return
         self._release_targets()
         if self._gl_mesh is not None:
-            for obj in self._gl_mesh:
+            for obj in (*self._vaos.values(), *self._gl_mesh):
                 obj.release()
-            self._gl_mesh = None
+            self._gl_mesh, self._vaos = None, {}
 
     def _release_targets(self) -> None:
         if self._size is not None:
             for obj in (*self._fbos, *self._targets):
                 obj.release()
-        self._size, self._drawn = None, None
+        self._size, self._drawn, self._coloured, self._last_rgb = None, None, None, None
 
     def _framebuffers(self, camera: CameraIntrinsics) -> None:
-        """Targets of this resolution: depth (f4), instance (i4), room + 1 (i2), colour (RGBA8) and a depth buffer."""
+        """Targets of this resolution: depth (f4), instance (i4), room + 1 (i2), colour (RGBA8) and a depth buffer;
+        framebuffers of the geometry, the colour, and both."""
         size = (camera.width, camera.height)
         self._mesh_buffers()
         if self._size != size:
@@ -247,8 +264,10 @@ class GLRenderer(Renderer):
             depth, inst, room, rgb, zbuf = (ctx.texture(size, 1, dtype="f4"), ctx.texture(size, 1, dtype="i4"),
                                              ctx.texture(size, 1, dtype="i2"), ctx.texture(size, 4), ctx.depth_texture(size))
             self._targets = (depth, inst, room, rgb, zbuf)
+            self._rgba = np.empty((camera.height, camera.width, 4), np.uint8)  # the colour target's bytes, read back
             # cleared to 0 (no hit: depth 0, instance 0, room 0 - 1 = -1); integer targets take a clear value's bits
-            self._fbos = (ctx.framebuffer([depth, inst, room], zbuf), ctx.framebuffer([rgb], zbuf))
+            self._fbos = (ctx.framebuffer([depth, inst, room], zbuf), ctx.framebuffer([rgb], zbuf),
+                          ctx.framebuffer([depth, inst, room, rgb], zbuf))
             self._size = size
 
     def _uniforms(self, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> None:
@@ -260,9 +279,37 @@ class GLRenderer(Renderer):
                                 [camera.depth_min_m, camera.depth_max_m, 0.0, 0.0]])  # std140: GLSL reads matrices by column
         self._ubo.write(block.astype(np.float32).tobytes())
 
+    def _draw(self, geo: bool, col: bool) -> None:
+        """Draw the selected triangles (`_select`) with the programs of one pass: the geometry in one draw per
+        room look-up, a pass with the colour in one draw per (room look-up, texture) group."""
+        first = 0
+        if not col:
+            for lookup in (0, 1):
+                count = int(self._counts[lookup * N_TEXTURES:(lookup + 1) * N_TEXTURES].sum())
+                if count:
+                    self._vao(True, False, lookup, 0).render(vertices=count, first=first)
+                first += count
+            return
+        for g, count in enumerate(self._counts):
+            if count:
+                self._vao(geo, True, g // N_TEXTURES if geo else 0, g % N_TEXTURES).render(vertices=int(count), first=first)
+            first += int(count)
+
+    def _begin(self, fbo, clear: bool) -> None:
+        """Bind ``fbo`` and the state every pass shares (depth test ``<=``: see the module docstring)."""
+        ctx = self.ctx
+        fbo.use()
+        if clear:
+            fbo.clear(0.0, depth=1.0)
+        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
+        ctx.front_face = FRONT_FACE
+        ctx.depth_func = "<="
+        self._ubo.bind_to_uniform_block(0)
+
     @_made_current
     def render_deferred(self, camera: CameraIntrinsics, pose_house_from_cam: np.ndarray) -> dict:
-        """`render`'s frame with its colour not drawn yet: ``rgb`` is a `GLDeferredRgb` (``.array()`` draws it).
+        """`render`'s frame with its colour not read yet: ``rgb`` is a `GLDeferredRgb` (``.array()`` reads it,
+        drawing it first unless this frame's pass drew it with the geometry, as it does after a read frame).
 
         Called from a thread other than the context's (the Go2 emulator renders from its link's thread), the
         frame is the ray caster's (`Renderer.render_deferred`)."""
@@ -271,23 +318,15 @@ class GLRenderer(Renderer):
         self._framebuffers(camera)
         R = np.array(pose_house_from_cam[:3, :3], np.float64)
         origin = np.array(pose_house_from_cam[:3, 3], np.float64)
-        ctx, fbo = self.ctx, self._fbos[0]
-        fbo.use()
-        fbo.clear(0.0, depth=1.0)
-        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
-        ctx.front_face = FRONT_FACE
-        ctx.depth_func = "<"
+        # the colour with the geometry when the last frame's was read: a reader of every frame pays one pass
+        ahead = self._last_rgb is not None and self._last_rgb._rgb is not None
+        self._begin(self._fbos[2] if ahead else self._fbos[0], clear=True)
         self._rooms.use(0)
-        self._ubo.bind_to_uniform_block(0)
         self._uniforms(camera, R, origin)
         self._select(camera, R, origin)
-        first = 0
-        for lookup, (prog, vao) in enumerate(zip(self._geo, self._vao_geo)):
-            count = int(self._counts[lookup * N_TEXTURES:(lookup + 1) * N_TEXTURES].sum())
-            if count:
-                vao.render(vertices=count, first=first)
-            first += count
+        self._draw(True, ahead)
         self._drawn = (camera, R.tobytes(), origin.tobytes())
+        self._coloured = self._drawn if ahead else None
         h, w = camera.height, camera.width
         depth, inst, room = np.empty((h, w), np.float32), np.empty((h, w), np.int32), np.empty((h, w), np.int16)
         self._targets[0].read_into(depth)
@@ -295,7 +334,8 @@ class GLRenderer(Renderer):
         self._targets[2].read_into(room)
         np.subtract(room, 1, out=room)
         self.last_ray_share = 0.0
-        return {"rgb": GLDeferredRgb(self, camera, R, origin), "depth_m": depth, "instance_ids": inst, "room_ids": room}
+        self._last_rgb = GLDeferredRgb(self, camera, R, origin)
+        return {"rgb": self._last_rgb, "depth_m": depth, "instance_ids": inst, "room_ids": room}
 
     def _select(self, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> None:
         """Fill the index buffer with the triangles the camera may see (all of them unless the camera is level,
@@ -318,34 +358,27 @@ class GLRenderer(Renderer):
 
     @_made_current
     def colour(self, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> np.ndarray:
-        """(H, W, 3) uint8 of the pose (R, origin): drawn over the geometry pass's depth when it holds this pose,
-        else with a depth pass of its own; the ray caster's colour when called from another thread than the context's."""
+        """(H, W, 3) uint8 of the pose (R, origin): read from the colour target when the last pass drew it, else
+        drawn over the geometry pass's depth when it holds this pose, else with a depth pass of its own; the ray
+        caster's colour when called from another thread than the context's."""
         if not _gl_thread():
             pose = np.eye(4)
             pose[:3, :3], pose[:3, 3] = R, origin
             return super().render_deferred(camera, pose)["rgb"].array()
         self._framebuffers(camera)
-        ctx, fbo = self.ctx, self._fbos[1]
-        fbo.use()
-        reuse = self._drawn == (camera, R.tobytes(), origin.tobytes())
-        if not reuse:
-            fbo.clear(0.0, depth=1.0)
-        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
-        ctx.front_face = FRONT_FACE
-        ctx.depth_func = "<=" if reuse else "<"
-        self._ubo.bind_to_uniform_block(0)
-        self._uniforms(camera, R, origin)
-        if not reuse:
-            self._select(camera, R, origin)
-        first = 0
-        for g, count in enumerate(self._counts):
-            prog, vao = self._col[g % N_TEXTURES], self._vao_col[g % N_TEXTURES]
-            if count:
-                vao.render(vertices=int(count), first=first)
-            first += int(count)
-        out = np.empty((camera.height, camera.width, 3), np.uint8)
-        fbo.read_into(out, components=3, alignment=1)
-        return out
+        key = (camera, R.tobytes(), origin.tobytes())
+        if self._coloured != key:
+            reuse = self._drawn == key
+            self._begin(self._fbos[1], clear=not reuse)
+            self._uniforms(camera, R, origin)
+            if not reuse:
+                self._select(camera, R, origin)
+            self._draw(False, True)
+            self._coloured = key
+            self._drawn = key  # the depth buffer and the triangle list are this pose's now
+        # RGBA as stored, then dropping alpha in OpenCV: a quarter of the time of asking GL for RGB (its conversion)
+        self._targets[3].read_into(self._rgba)
+        return cv2.cvtColor(self._rgba, cv2.COLOR_RGBA2RGB)
 
 
 class GLDeferredRgb:

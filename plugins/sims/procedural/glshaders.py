@@ -1,4 +1,5 @@
-"""GLSL of the rasterising renderer (`glrender.py`): one vertex shader, a geometry and a colour fragment shader.
+"""GLSL of the rasterising renderer (`glrender.py`): one vertex shader and one fragment shader, compiled with
+``GEO`` (depth, instance and room ids), ``COL`` (the colour) or both (one pass that writes all four targets).
 
 The colour shader is `render.color_kernel` in GLSL: the same textures (the integer lattice hash in
 32-bit unsigned arithmetic, which keeps the low 32 bits the numba kernel keeps), the same light and
@@ -35,8 +36,9 @@ void main() {
 }
 """
 
-GEOMETRY = """
+FRAGMENT = """
 #version 330
+// GEO, COL, LOOKUP and TEX are #defined per program (`glrender._programs`)
 uniform isampler2D room_grid;  // (rows = y metres, cols = x metres) room id per 1 m cell, -1 outside
 layout(std140) uniform Camera {
     mat4 cam_from_house;
@@ -48,32 +50,14 @@ in vec3 p_house;
 flat in vec3 n_flat;
 flat in vec3 c_flat;
 flat in ivec3 ti_flat;
+#if GEO
 layout(location = 0) out float depth_out;
 layout(location = 1) out int inst_out;
 layout(location = 2) out int room_out;  // room id + 1: the target is cleared to 0
-void main() {
-    float t = z_cam;
-    depth_out = t < depth_range.x ? 0.0 : min(t, depth_range.y);
-#if LOOKUP  // a triangle over cells of several rooms: the room of the hit point's cell
-    ivec2 cell = ivec2(floor(p_house.x), floor(p_house.y));
-    ivec2 size = textureSize(room_grid, 0);
-    int room = (cell.x >= 0 && cell.y >= 0 && cell.x < size.x && cell.y < size.y) ? texelFetch(room_grid, cell, 0).r : -1;
-#else  // every cell under the triangle is of one room
-    int room = ti_flat.z;
 #endif
-    inst_out = ti_flat.y;
-    room_out = room + 1;
-}
-"""
-
-COLOUR = """
-#version 330
-in float z_cam;
-in vec3 p_house;
-flat in vec3 n_flat;
-flat in vec3 c_flat;
-flat in ivec3 ti_flat;
-layout(location = 0) out vec4 rgb_out;
+#if COL
+layout(location = COL_AT) out vec4 rgb_out;  // 0 alone, 3 after the geometry's three
+#endif
 
 float hash2(float ix, float iy) {
     uint h = uint(int(ix)) * 374761393u + uint(int(iy)) * 668265263u;
@@ -115,6 +99,20 @@ float texture_factor(int tex, float a, float b) {
 }
 
 void main() {
+#if GEO
+    float t = z_cam;
+    depth_out = t < depth_range.x ? 0.0 : min(t, depth_range.y);
+#if LOOKUP  // a triangle over cells of several rooms: the room of the hit point's cell
+    ivec2 cell = ivec2(floor(p_house.x), floor(p_house.y));
+    ivec2 size = textureSize(room_grid, 0);
+    int room = (cell.x >= 0 && cell.y >= 0 && cell.x < size.x && cell.y < size.y) ? texelFetch(room_grid, cell, 0).r : -1;
+#else  // every cell under the triangle is of one room
+    int room = ti_flat.z;
+#endif
+    inst_out = ti_flat.y;
+    room_out = room + 1;
+#endif
+#if COL
     vec3 n = n_flat, an = abs(n_flat);
     vec3 p = p_house;
     vec2 ab = (an.z >= an.x && an.z >= an.y) ? p.xy : (an.x >= an.y ? p.yz : p.xz);
@@ -124,5 +122,6 @@ void main() {
     if (an.z < 0.5) light *= 0.82 + 0.18 * min(1.0, p.z / 0.25);  // soft contact shadow near the floor
     vec3 v = clamp(c_flat * f * light * 255.0, 0.0, 255.0);
     rgb_out = vec4(floor(v) / 255.0, 1.0);  // truncated, as np.uint8 truncates; the 8-bit target then stores it exactly
+#endif
 }
 """
