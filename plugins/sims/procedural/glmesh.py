@@ -42,12 +42,18 @@ def triangle_rooms(corners: np.ndarray, room_grid: np.ndarray) -> np.ndarray:
     hi = np.floor(corners[:, :, :2].max(1) - eps).astype(np.int64)
     c0, r0 = np.clip(lo[:, 0] + 1, 0, cols + 1), np.clip(lo[:, 1] + 1, 0, rows + 1)
     c1, r1 = np.clip(hi[:, 0] + 1, 0, cols + 1), np.clip(hi[:, 1] + 1, 0, rows + 1)
-    out = np.full(len(corners), LOOKUP_ROOM, np.int32)
-    for t in range(len(corners)):
-        block = padded[r0[t]:r1[t] + 1, c0[t]:c1[t] + 1]
-        if block.size and (block == block.flat[0]).all():
-            out[t] = block.flat[0]
-    return out
+    # a box is of one room when its cells equal its first cell's on every cell: counted with a summed-area table
+    # per room id (the ids are few), four look-ups a triangle instead of a slice
+    values, index = np.unique(padded, return_inverse=True)
+    index = index.reshape(padded.shape)
+    area = np.zeros((len(values), rows + 3, cols + 3), np.int64)
+    area[index, *np.indices(padded.shape) + 1] = 1
+    area = area.cumsum(1).cumsum(2)
+    k = index[np.minimum(r0, rows + 1), np.minimum(c0, cols + 1)]
+    same = area[k, r1 + 1, c1 + 1] - area[k, r0, c1 + 1] - area[k, r1 + 1, c0] + area[k, r0, c0]
+    whole = (r1 >= r0) & (c1 >= c0)
+    uniform = whole & (same == (r1 - r0 + 1) * (c1 - c0 + 1))
+    return np.where(uniform, values[k], LOOKUP_ROOM).astype(np.int32)
 
 
 def vertex_data(mesh: HouseMesh, corners: np.ndarray, rooms: np.ndarray, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

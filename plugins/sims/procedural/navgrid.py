@@ -15,7 +15,6 @@ import math
 import cv2
 import numpy as np
 from numba import njit
-from scipy import ndimage
 
 from aecnav_plugins.sims.procedural.house import House
 
@@ -92,6 +91,8 @@ class NavGrid:
             cv2.fillPoly(blocked, [poly], 1, lineType=cv2.LINE_8, shift=4)
         self.free = inside & (blocked == 0)
         """(H, W) bool: inside the house and not under a blocking part."""
+        from scipy import ndimage  # here: its import (half a second) is not paid by a process that builds no house
+
         clearance = ndimage.distance_transform_edt(self.free) * cell_m
         navigable = clearance > agent_radius
         labels, n = ndimage.label(navigable, structure=np.ones((3, 3)))

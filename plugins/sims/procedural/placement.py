@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import ndimage
 
 from aecnav_plugins.sims.procedural.floorplan import FloorPlan
 from aecnav_plugins.sims.procedural.objects import BUILDERS
@@ -33,6 +32,8 @@ class Placer:
         # (cells whose centre lies within the wall's half thickness; the outside counts as another label)
         size = 2 * int(math.ceil(WALL_HALF_M / FINE_M - 0.5)) + 1
         padded = np.pad(self.room_fine, size, constant_values=-1)
+        from scipy import ndimage  # here: its import (half a second) is not paid by a process that builds no house
+
         same = ndimage.maximum_filter(padded, size) == ndimage.minimum_filter(padded, size)
         self.usable = same[size:-size, size:-size] & (self.room_fine >= 0)
         self.occ = np.zeros_like(self.usable)

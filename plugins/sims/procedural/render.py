@@ -9,7 +9,6 @@ and the ray parameter ``t_hit`` is the planar z-depth, as in Habitat.
 from __future__ import annotations
 
 import numpy as np
-import open3d as o3d
 from numba import njit
 
 from aecnav_cli.kinds import CameraIntrinsics
@@ -171,11 +170,22 @@ class Renderer:
     def __init__(self, mesh: HouseMesh, room_grid: np.ndarray, nthreads: int = 0, adaptive: bool = False):
         self.mesh, self.nthreads, self.adaptive = mesh, int(nthreads), bool(adaptive)
         self.room_grid = np.ascontiguousarray(room_grid, np.int16)
-        self.scene = o3d.t.geometry.RaycastingScene()
-        self.scene.add_triangles(o3d.core.Tensor(mesh.vertices), o3d.core.Tensor(mesh.triangles))
+        self._scene = None  # open3d's RaycastingScene, built on the first cast (`scene`)
         self._camera: CameraIntrinsics | None = None
         self._tri_normals = np.zeros((len(mesh.triangles), 3), np.float32)
         """(T, 3) unit normal of each triangle, as the ray caster reports it (filled from every cast's hits)."""
+
+    @property
+    def scene(self):
+        """open3d's RaycastingScene of the mesh (its BVH), built on first use: the rasteriser, a subclass, casts only
+        for segment queries, which a run reading its episodes' view points from a file never makes, and open3d
+        itself (about a second to import) is imported then."""
+        if self._scene is None:
+            import open3d as o3d
+
+            self._scene = o3d.t.geometry.RaycastingScene()
+            self._scene.add_triangles(o3d.core.Tensor(self.mesh.vertices), o3d.core.Tensor(self.mesh.triangles))
+        return self._scene
 
     def _rays_cam(self, camera: CameraIntrinsics) -> np.ndarray:
         """(H * W, 3) float32 camera-frame directions; (re)builds every per-resolution buffer on a new camera.
@@ -202,6 +212,8 @@ class Renderer:
 
     def cast(self, rays: np.ndarray) -> dict[str, np.ndarray]:
         """Cast (N, 6) float32 rays (origin, direction); returns t_hit, primitive_ids, primitive_normals as numpy."""
+        import open3d as o3d
+
         out = self.scene.cast_rays(o3d.core.Tensor.from_numpy(np.ascontiguousarray(rays, np.float32)), nthreads=self.nthreads)
         hit = {k: out[k].numpy() for k in ("t_hit", "primitive_ids", "primitive_normals")}
         learn_normals(hit["primitive_ids"], hit["primitive_normals"], self._tri_normals)

@@ -6,7 +6,6 @@ import math
 
 import cv2
 import numpy as np
-from scipy import ndimage
 
 from aecnav_cli.datasets import ObjectGoal
 from aecnav_plugins.sims.procedural.house import House
@@ -74,6 +73,8 @@ class Scene:
         foot = self.instance_footprint(inst_id)
         if not foot.any():
             return np.zeros((0, 2), np.int64), np.zeros(0), np.zeros(0)
+        from scipy import ndimage  # here: its import (half a second) is not paid by a process that builds no house
+
         dist = ndimage.distance_transform_edt(~foot) * self.nav.cell_m
         cand = (dist <= self.viewpoint_radius) & self.nav.navigable
         lattice = np.zeros_like(cand)

@@ -61,6 +61,8 @@ class ProceduralWorld(World):
         s = self.settings
         self.camera = CameraIntrinsics.from_hfov(s.width, s.height, s.hfov_deg, s.depth_min, s.depth_max)
         self._scenes: dict[str, Scene] = {}
+        self._houses: dict[str, House] = {}  # houses read with a set file, not built into a `Scene` yet
+        self._file_goals: dict[str, dict[str, list]] = {}  # scene id -> the set file's goals per category, until built
         self._set: ObjectNavSet | None = None
         self._source: Path | None | bool = False  # False: not looked up yet (`_set_source`)
         self._generator: GeneratorRecord | None = None
@@ -78,8 +80,8 @@ class ProceduralWorld(World):
                 self.episode_set()  # the file's generator record decides how its houses are regenerated
                 if scene_id in self._scenes:
                     return self._scenes[scene_id]
-            house = None
-            if source is not None:
+            house = self._houses.pop(scene_id, None)
+            if house is None and source is not None:
                 spec = source.parent / "scenes" / Path(scene_id).name
                 if spec.is_file():
                     house = House.load(spec)
@@ -91,8 +93,11 @@ class ProceduralWorld(World):
                 house = generate_house(int(m.group(1)), int(m.group(3)), gen.min_rooms if gen else s.min_rooms,
                                        gen.max_rooms if gen else s.max_rooms,
                                        (gen.private_rooms if gen else s.private_rooms) == "leaf", layout=m.group(2) or "flat")
-            self._scenes[scene_id] = Scene(house, scene_id, s.nav_cell_m, s.agent_radius, s.agent_height, s.camera_height,
-                                           s.viewpoint_radius, s.render_threads, s.adaptive_rays, s.renderer)
+            scene = Scene(house, scene_id, s.nav_cell_m, s.agent_radius, s.agent_height, s.camera_height,
+                          s.viewpoint_radius, s.render_threads, s.adaptive_rays, s.renderer)
+            for category, goals in self._file_goals.pop(scene_id, {}).items():
+                scene.set_goals(category, goals)
+            self._scenes[scene_id] = scene
         return self._scenes[scene_id]
 
     def _set_source(self) -> Path | None:
@@ -115,6 +120,7 @@ class ProceduralWorld(World):
                     self._set = setcache.exact_starts(self._set, source)
                 except (AecnavError, OSError, ValueError, KeyError, TypeError):  # unreadable (a disk error, a hand edit): generate anew
                     self._set, self._generator, self._scenes, self._source = None, None, {}, None
+                    self._houses, self._file_goals = {}, {}
                     setcache.discard(source)
             if source is not None and s.episodes_file:
                 self._read_set(source)
@@ -133,14 +139,25 @@ class ProceduralWorld(World):
         return self._set
 
     def _read_set(self, path: Path) -> None:
-        """Read the set of ``path`` (an episode file, or the cache's copy) and give its goals to its houses."""
+        """Read the set of ``path`` (an episode file, or the cache's copy), its houses' specs beside it, and its goals,
+        which each house takes when it is first built (`scene`): a process that only lists the episodes (a run's
+        parent) builds no mesh, renderer or navigation grid."""
         data = read_objectnav(path)
         self._generator = generator_record(data, path)  # checked before any house is built from it
         self._set = data
         for key, goals in self._set.goals_by_category.items():
             for e in self._set.episodes:
                 if goals_key(e.scene_id, e.object_category) == key:
-                    self.scene(e.scene_id).set_goals(e.object_category, goals)
+                    if e.scene_id not in self._scenes and e.scene_id not in self._houses:
+                        spec = path.parent / "scenes" / Path(e.scene_id).name
+                        if spec.is_file():  # read now: a spec that cannot be read fails here, where a cached set is discarded
+                            self._houses[e.scene_id] = House.load(spec)
+                        elif _SCENE_RE.search(e.scene_id) is None:  # and a house that cannot be regenerated
+                            raise ValueError(f"scene '{e.scene_id}' is not a procedural house (expected .../seed<N>/house<K>.house.json)")
+                    if e.scene_id in self._scenes:
+                        self._scenes[e.scene_id].set_goals(e.object_category, goals)
+                    else:
+                        self._file_goals.setdefault(e.scene_id, {})[e.object_category] = goals
                     break
 
     def episodes(self) -> list[EpisodeSpec]:
