@@ -45,9 +45,9 @@ def _passes(monkeypatch) -> list:
     """Record every draw's (geometry, colour) switches."""
     drawn, draw = [], GLRenderer._draw
 
-    def recorded(self, geo, col):
+    def recorded(self, geo, col, reverse=False):
         drawn.append((geo, col))
-        return draw(self, geo, col)
+        return draw(self, geo, col, reverse)
 
     monkeypatch.setattr(GLRenderer, "_draw", recorded)
     return drawn
@@ -93,3 +93,34 @@ def test_a_frame_drawn_ahead_and_read_late_is_its_own_colour(house_poses, monkey
     assert np.array_equal(rgb_late, fresh.render(CAM, poses[1])["rgb"])
     assert np.array_equal(rgb_after, fresh.render(CAM, poses[2])["rgb"])
     assert not np.array_equal(rgb_late, rgb_after)
+
+
+def test_surfaces_at_the_same_depth_show_the_first_drawn_in_ids_and_colour_whichever_pass_draws(house_poses, monkeypatch):
+    """Every structure triangle twice, the copy (same corners, drawn after it) another instance and colour: each pass
+    shows the first, as the geometry pass always did, so the ids stay those of the frames before one-pass drawing."""
+    import dataclasses
+
+    house, poses = house_poses
+    mesh = build_mesh(house)
+    twin = np.flatnonzero(mesh.tri_instance == 0)
+    n_v = len(mesh.vertices)
+    doubled = dataclasses.replace(
+        mesh, vertices=np.concatenate([mesh.vertices, mesh.vertices]),
+        triangles=np.concatenate([mesh.triangles, mesh.triangles[twin] + n_v]).astype(mesh.triangles.dtype),
+        tri_instance=np.concatenate([mesh.tri_instance, np.full(len(twin), 999, mesh.tri_instance.dtype)]),
+        tri_color=np.concatenate([mesh.tri_color, np.tile(np.float32([1.0, 0.0, 1.0]), (len(twin), 1))]),
+        tri_tex=np.concatenate([mesh.tri_tex, mesh.tri_tex[twin]]),
+        tri_part=None if mesh.tri_part is None else np.concatenate([mesh.tri_part, mesh.tri_part[twin]]))
+    make = lambda m: make_renderer("raster", m, house.grid, 1, True, full_height_walls(house), house.wall_height)
+    plain, r = make(mesh), make(doubled)
+    drawn = _passes(monkeypatch)
+    for k, T in enumerate(poses[:8]):
+        want = plain.render(CAM, T)
+        if k % 2:
+            r.render_deferred(CAM, poses[-1])  # unread: this frame takes two passes, the colour drawn in reverse
+        f = r.render_deferred(CAM, T)
+        got = {**f, "rgb": f["rgb"].array()}
+        assert not (got["instance_ids"] == 999).any()
+        for ch in CHANNELS:
+            assert np.array_equal(got[ch], want[ch]), (k, ch)
+    assert {(True, True), (False, True)} <= set(drawn)  # both the one-pass and the two-pass frames were checked

@@ -101,6 +101,14 @@ def test_a_run_with_oracle_perception_never_shades(tmp_path, monkeypatch, render
     from aecnav_cli.episode.runner import EpisodeRunner
 
     calls = _count_shading(monkeypatch)
+    draw = G.GLRenderer._draw
+    passes = []  # the colour switch of every rasteriser pass: a one-pass frame shades with its geometry
+
+    def recorded(self, geo, col, reverse=False):
+        passes.append(col)
+        return draw(self, geo, col, reverse)
+
+    monkeypatch.setattr(G.GLRenderer, "_draw", recorded)
     cfg = load_config(ROOT / "configs" / "default.yaml", ["run.episodes=1", "sim.num_scenes=1", "sim.episodes_per_scene=1",
                                                 "sim.width=160", "sim.height=120", "nav.control.max_steps=40",
                                                 f"sim.renderer={renderer}"])
@@ -109,4 +117,5 @@ def test_a_run_with_oracle_perception_never_shades(tmp_path, monkeypatch, render
         result = runner.run(runner.episodes()[0])
     finally:
         runner.close()
-    assert result["steps"] > 0 and calls == []
+    assert result["steps"] > 0 and calls == [] and not any(passes)
+    assert (0 < len(passes) <= result["steps"] + 1) if renderer == "raster" else passes == []  # frames drawn (the cache serves some)

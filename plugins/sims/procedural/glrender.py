@@ -5,9 +5,11 @@ of the same triangles, run when the frame's RGB is first read (`GLDeferredRgb`),
 the geometry pass's depth buffer so each pixel is shaded once. Where the previous frame's colour was
 read (a run whose perception or recorder reads every frame's RGB), the next frame draws its colour in
 the same pass as its geometry instead (four targets, one rasterisation: a step with its colour read
-costs one pass, not two); a frame drawn so and never read just leaves its colour unread. Every pass
-tests depth with ``<=``, so whichever pass drew it, a pixel shows the last-drawn of the surfaces
-nearest it, and a frame is the same bits either way. The shaders are in `glshaders.py`.
+costs one pass, not two); a frame drawn so and never read just leaves its colour unread. Where two
+surfaces lie at exactly the same depth, a pixel shows the first one drawn, whichever pass drew it:
+the passes that draw a fresh depth buffer test with ``<``, and the colour pass over a finished depth
+buffer draws the triangles in reverse order testing ``<=``, so its last tied fragment is the first
+one in drawing order. A frame is thus the same bits either way. The shaders are in `glshaders.py`.
 
 The projection puts the centre of pixel column u at image x = u (``CameraIntrinsics``: cx = (W - 1) / 2),
 as the ray caster's rays do, and the depth written is the interpolated camera-frame z, so depth stays
@@ -216,6 +218,8 @@ class GLRenderer(Renderer):
         floats, ints = vertex_data(mesh, outward_corners(mesh), self._tri_rooms, self._order)
         self._vbo_f, self._vbo_i = ctx.buffer(floats.tobytes()), ctx.buffer(ints.tobytes())
         self._ibo = ctx.buffer(np.arange(len(self._index), dtype=np.int32).tobytes())
+        self._ibo_rev = ctx.buffer(reserve=self._ibo.size)  # the same triangles last to first (`_draw`)
+        self._rev_stale = True  # whether it is out of date with the index buffer
         self._culled = False  # whether the index buffer holds a culled list (else every triangle)
         self._counts[:] = self._all_counts
         self._ubo = ctx.buffer(reserve=24 * 4)
@@ -223,15 +227,16 @@ class GLRenderer(Renderer):
         grid = np.ascontiguousarray(self.room_grid.astype(np.int32))
         self._rooms = ctx.texture((grid.shape[1], grid.shape[0]), 1, grid.tobytes(), dtype="i4")
         self._rooms.filter = (ctx.NEAREST, ctx.NEAREST)
-        self._gl_mesh = (self._vbo_f, self._vbo_i, self._ibo, self._ubo, self._rooms)
+        self._gl_mesh = (self._vbo_f, self._vbo_i, self._ibo, self._ibo_rev, self._ubo, self._rooms)
 
-    def _vao(self, geo: bool, col: bool, lookup: int, tex: int):
-        """The vertex array of one program (`_program`) over the house's buffers, made on first use."""
-        key = (geo, col, lookup, tex)
+    def _vao(self, geo: bool, col: bool, lookup: int, tex: int, reverse: bool = False):
+        """The vertex array of one program (`_program`) over the house's buffers (the index list in drawing order,
+        or reversed), made on first use."""
+        key = (geo, col, lookup, tex, reverse)
         if key not in self._vaos:
             content = [(self._vbo_f, "3f 3f 3f", "pos", "normal", "albedo"), (self._vbo_i, "3i", "tex_inst")]
-            self._vaos[key] = self.ctx.vertex_array(_program(self.ctx, *key), content, index_buffer=self._ibo,
-                                                    index_element_size=4, skip_errors=True)
+            self._vaos[key] = self.ctx.vertex_array(_program(self.ctx, *key[:4]), content, index_element_size=4,
+                                                    index_buffer=self._ibo_rev if reverse else self._ibo, skip_errors=True)
         return self._vaos[key]
 
     @_made_current
@@ -279,9 +284,22 @@ class GLRenderer(Renderer):
                                 [camera.depth_min_m, camera.depth_max_m, 0.0, 0.0]])  # std140: GLSL reads matrices by column
         self._ubo.write(block.astype(np.float32).tobytes())
 
-    def _draw(self, geo: bool, col: bool) -> None:
+    def _draw(self, geo: bool, col: bool, reverse: bool = False) -> None:
         """Draw the selected triangles (`_select`) with the programs of one pass: the geometry in one draw per
-        room look-up, a pass with the colour in one draw per (room look-up, texture) group."""
+        room look-up, a pass with the colour in one draw per (room look-up, texture) group; ``reverse``: the colour
+        alone, every triangle in the reverse of the drawing order (the groups last to first, each one reversed)."""
+        if reverse:
+            end = int(self._counts.sum())
+            if self._rev_stale:  # the triangles reversed, each one's corners kept in order (its winding, its setup)
+                forward = self._index[:end] if self._culled else np.arange(end, dtype=np.int32)
+                self._ibo_rev.write(np.ascontiguousarray(forward.reshape(-1, 3)[::-1]).tobytes())
+                self._rev_stale = False
+            starts = np.cumsum(self._counts) - self._counts
+            for g in range(len(self._counts) - 1, -1, -1):
+                count = int(self._counts[g])
+                if count:
+                    self._vao(False, True, 0, g % N_TEXTURES, True).render(vertices=count, first=end - int(starts[g]) - count)
+            return
         first = 0
         if not col:
             for lookup in (0, 1):
@@ -296,14 +314,15 @@ class GLRenderer(Renderer):
             first += int(count)
 
     def _begin(self, fbo, clear: bool) -> None:
-        """Bind ``fbo`` and the state every pass shares (depth test ``<=``: see the module docstring)."""
+        """Bind ``fbo`` (cleared or not) and the state every pass shares; the depth test is ``<`` on a cleared
+        depth buffer and ``<=`` over a finished one (the module docstring says why)."""
         ctx = self.ctx
         fbo.use()
         if clear:
             fbo.clear(0.0, depth=1.0)
         ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
         ctx.front_face = FRONT_FACE
-        ctx.depth_func = "<="
+        ctx.depth_func = "<" if clear else "<="
         self._ubo.bind_to_uniform_block(0)
 
     @_made_current
@@ -340,6 +359,7 @@ class GLRenderer(Renderer):
     def _select(self, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> None:
         """Fill the index buffer with the triangles the camera may see (all of them unless the camera is level,
         under the ceiling and over the plan); both passes of a frame draw this list."""
+        self._rev_stale = True
         level = self._cull is not None and abs(R[2, 1] + 1.0) < 1e-6 and 0.0 < origin[2] < self._cull[3]
         if level:
             vert, horiz, boxes, _ = self._cull
@@ -373,7 +393,7 @@ class GLRenderer(Renderer):
             self._uniforms(camera, R, origin)
             if not reuse:
                 self._select(camera, R, origin)
-            self._draw(False, True)
+            self._draw(False, True, reverse=reuse)
             self._coloured = key
             self._drawn = key  # the depth buffer and the triangle list are this pose's now
         # RGBA as stored, then dropping alpha in OpenCV: a quarter of the time of asking GL for RGB (its conversion)
