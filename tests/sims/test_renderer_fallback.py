@@ -4,7 +4,7 @@ falls back to the ray caster with a one-line notice, once per process, and the w
 import numpy as np
 import pytest
 
-from aecnav_plugins.sims.procedural import glrender
+from aecnav_plugins.sims.procedural import glcontext, glrender
 from aecnav_plugins.sims.procedural.house import generate_house
 from aecnav_plugins.sims.procedural.mesh import build_mesh
 from aecnav_plugins.sims.procedural.render import Renderer
@@ -12,8 +12,8 @@ from aecnav_plugins.sims.procedural.world import ProceduralWorld
 
 
 def _no_gl(monkeypatch):
-    monkeypatch.setattr(glrender, "_CTX", {})
-    monkeypatch.setattr(glrender, "_FAILED", ["OSError: libEGL.so.1: cannot open shared object file"])
+    monkeypatch.setattr(glcontext, "_CTX", {})
+    monkeypatch.setattr(glcontext, "_FAILED", ["OSError: libEGL.so.1: cannot open shared object file"])
     monkeypatch.setattr(glrender, "_NOTICED", [])
 
 

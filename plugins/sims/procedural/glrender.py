@@ -16,28 +16,25 @@ as the ray caster's rays do, and the depth written is the interpolated camera-fr
 metric and planar (z-depth, as Habitat). Segment queries (`first_instance`, used for the goals' view
 points) stay with the ray caster, so the episodes do not depend on the renderer.
 
-The context is one per process (created on first use, again in a forked child); llvmpipe reads its
-thread count (``LP_NUM_THREADS``) when the context is made, so `gl_context` sets it from
-``render_threads`` unless the environment already does: 1 thread is ``LP_NUM_THREADS=0``, llvmpipe
-rasterising in the calling thread (with 1 it hands each frame to a thread of its own and waits).
+The OpenGL context (one per process, current in one thread) is `glcontext`'s.
 """
 
 from __future__ import annotations
 
-import functools
-import os
 import sys
-import threading
 
 import cv2
 import numpy as np
 
 from aecnav_cli.kinds import CameraIntrinsics
+from aecnav_plugins.sims.procedural.glcontext import GLUnavailable, gl_available, gl_context, gl_thread, made_current
 from aecnav_plugins.sims.procedural.glcull import select_triangles, triangle_boxes, visible_cells, wall_blocks
 from aecnav_plugins.sims.procedural.glmesh import LOOKUP_ROOM, outward_corners, triangle_rooms, vertex_data
 from aecnav_plugins.sims.procedural.glshaders import FRAGMENT, VERTEX
 from aecnav_plugins.sims.procedural.mesh import HouseMesh
 from aecnav_plugins.sims.procedural.render import Renderer
+
+__all__ = ["GLDeferredRgb", "GLRenderer", "GLUnavailable", "gl_available", "gl_context", "make_renderer"]
 
 N_TEXTURES = 9
 """Texture ids 0 to 8 (``parts.TEX_*``)."""
@@ -48,92 +45,7 @@ NEAR_M, FAR_M = 0.02, 200.0
 """Clip planes of the projection: nearer than any surface the 0.18 m agent can face (everything under
 ``depth_min`` reads 0 anyway), farther than any house."""
 
-_CTX: dict = {}  # pid -> moderngl.Context
-_CTX_THREAD: dict = {}  # pid -> the thread the context is current in
-_FAILED: list[str] = []  # why no context could be made (tried once per process)
 _NOTICED: list[bool] = []  # the fallback's notice is printed once per process
-
-
-class GLUnavailable(RuntimeError):
-    """No OpenGL 3.3 context through EGL here (no moderngl, no libEGL, no driver)."""
-
-
-def gl_context(threads: int = 1):
-    """This process's moderngl context (EGL, standalone); raises `GLUnavailable` with the reason."""
-    pid = os.getpid()
-    if pid in _CTX:
-        return _CTX[pid]
-    if _FAILED:
-        raise GLUnavailable(_FAILED[0])
-    if threads > 0:  # one thread: llvmpipe rasterises in the calling thread (0 extra threads), no hand-off to wait for
-        os.environ.setdefault("LP_NUM_THREADS", str(int(threads) if threads > 1 else 0))
-    try:
-        import moderngl
-
-        before = _egl_current()
-        ctx = moderngl.create_standalone_context(require=330, backend="egl")
-        _egl_restore(before)  # made current by its creation: give the thread back the context it had (habitat-sim's)
-    except Exception as exc:  # ImportError, no libEGL, no display device: all mean "use the ray caster"
-        _FAILED.append(f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else 'no context'}")
-        raise GLUnavailable(_FAILED[0]) from None
-    _CTX.clear()  # a context inherited through fork is not usable here
-    _CTX[pid] = ctx
-    _CTX_THREAD.clear()
-    _CTX_THREAD[pid] = threading.get_ident()
-    return ctx
-
-
-def _egl_current():
-    """(libEGL, display, draw surface, read surface, context) current in this thread, or None where libEGL
-    cannot be read; the context is 0 when none is current."""
-    import ctypes
-
-    try:
-        egl = ctypes.CDLL("libEGL.so.1")
-    except OSError:
-        return None
-    for name in ("eglGetCurrentDisplay", "eglGetCurrentContext"):
-        getattr(egl, name).restype = ctypes.c_void_p
-    egl.eglGetCurrentSurface.restype, egl.eglGetCurrentSurface.argtypes = ctypes.c_void_p, [ctypes.c_int]
-    egl.eglMakeCurrent.restype, egl.eglMakeCurrent.argtypes = ctypes.c_uint, [ctypes.c_void_p] * 4
-    return (egl, egl.eglGetCurrentDisplay(), egl.eglGetCurrentSurface(0x3059), egl.eglGetCurrentSurface(0x305A),  # EGL_DRAW, EGL_READ
-            egl.eglGetCurrentContext())
-
-
-def _egl_restore(before) -> None:
-    """Make current again the context `_egl_current` read, if there was one: another library in the process
-    keeps drawing into the context it believes current."""
-    if before is not None and before[4]:
-        egl, display, draw, read, context = before
-        egl.eglMakeCurrent(display, draw, read, context)
-
-
-def _gl_thread() -> bool:
-    """Whether the calling thread is the one this process's context is current in (a context is current in
-    one thread only: another thread's frames come from the ray caster)."""
-    return _CTX_THREAD.get(os.getpid()) == threading.get_ident()
-
-
-def _made_current(method):
-    """Run a GL method with this process's context made current, and the one current before restored after:
-    another library in the process (habitat-sim's renderer, say) may have made its own EGL context current in this
-    thread, and GL calls would then go to that one ("cannot create buffer")."""
-    @functools.wraps(method)
-    def wrapper(self, *args, **kwargs):
-        if not _gl_thread():  # the method itself falls back to the ray caster off the context's thread
-            return method(self, *args, **kwargs)
-        with self.ctx:
-            return method(self, *args, **kwargs)
-    return wrapper
-
-
-def gl_available() -> tuple[bool, str]:
-    """(whether the rasteriser can run here, why not)."""
-    try:
-        gl_context()
-        return True, ""
-    except GLUnavailable as exc:
-        return False, str(exc)
 
 
 def make_renderer(kind: str, mesh: HouseMesh, room_grid: np.ndarray, nthreads: int = 1, adaptive: bool = True,
@@ -239,12 +151,12 @@ class GLRenderer(Renderer):
                                                     index_buffer=self._ibo_rev if reverse else self._ibo, skip_errors=True)
         return self._vaos[key]
 
-    @_made_current
+    @made_current
     def release_buffers(self) -> None:
         """Free the per-resolution framebuffers (about 4 MB at 640 x 480) and the house's GL buffers; the next
         render makes them again."""
         super().release_buffers()
-        if not _gl_thread():  # GL objects are let go only in the context's thread
+        if not gl_thread():  # GL objects are let go only in the context's thread
             return
         self._release_targets()
         if self._gl_mesh is not None:
@@ -325,14 +237,14 @@ class GLRenderer(Renderer):
         ctx.depth_func = "<" if clear else "<="
         self._ubo.bind_to_uniform_block(0)
 
-    @_made_current
+    @made_current
     def render_deferred(self, camera: CameraIntrinsics, pose_house_from_cam: np.ndarray) -> dict:
         """`render`'s frame with its colour not read yet: ``rgb`` is a `GLDeferredRgb` (``.array()`` reads it,
         drawing it first unless this frame's pass drew it with the geometry, as it does after a read frame).
 
         Called from a thread other than the context's (the Go2 emulator renders from its link's thread), the
         frame is the ray caster's (`Renderer.render_deferred`)."""
-        if not _gl_thread():
+        if not gl_thread():
             return super().render_deferred(camera, pose_house_from_cam)
         self._framebuffers(camera)
         R = np.array(pose_house_from_cam[:3, :3], np.float64)
@@ -376,12 +288,12 @@ class GLRenderer(Renderer):
             self._counts[:] = self._all_counts
             self._culled = False
 
-    @_made_current
+    @made_current
     def colour(self, camera: CameraIntrinsics, R: np.ndarray, origin: np.ndarray) -> np.ndarray:
         """(H, W, 3) uint8 of the pose (R, origin): read from the colour target when the last pass drew it, else
         drawn over the geometry pass's depth when it holds this pose, else with a depth pass of its own; the ray
         caster's colour when called from another thread than the context's."""
-        if not _gl_thread():
+        if not gl_thread():
             pose = np.eye(4)
             pose[:3, :3], pose[:3, 3] = R, origin
             return super().render_deferred(camera, pose)["rgb"].array()

@@ -38,7 +38,7 @@ void main() {
 
 FRAGMENT = """
 #version 330
-// GEO, COL, LOOKUP and TEX are #defined per program (`glrender._programs`)
+// GEO, COL, LOOKUP and TEX are #defined per program (`glrender._program`)
 uniform isampler2D room_grid;  // (rows = y metres, cols = x metres) room id per 1 m cell, -1 outside
 layout(std140) uniform Camera {
     mat4 cam_from_house;
