@@ -48,6 +48,35 @@ from aecnav_plugins.detectors.oracle.similarity import normalize, similarity
 from aecnav_plugins.encoders.oracle.prior import KNOWN_GOALS, knows, near_prior, room_prior
 from aecnav_plugins.encoders.oracle.settings import OracleEncoderSettings
 
+def _sorted_counts(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(values, return_counts=True)`` for integers of a small range, by one ``np.bincount``
+    (no sort): the distinct values ascending and how often each occurs. A range much wider than the
+    values are many (ids numbered in the millions) takes the sort instead."""
+    if values.size == 0:
+        return values.astype(np.int64), np.zeros(0, np.int64)
+    lo, hi = int(values.min()), int(values.max())
+    if hi - lo > 4 * values.size + 4096:
+        return np.unique(values, return_counts=True)
+    counts = np.bincount(values - lo)
+    keys = np.flatnonzero(counts)
+    return keys + lo, counts[keys]
+
+
+class _View:
+    """The strided ground-truth images one frame's statistics read (``truth_stride``), taken once:
+    ids (int64, as the counts index them), ids_raw and rooms (C-contiguous, in their own dtypes: the bytes
+    the view's hash reads)."""
+
+    __slots__ = ("ids", "ids_raw", "rooms")
+
+    def __init__(self, obs: Observation, k: int):
+        truth = obs.truth
+        self.ids_raw = np.ascontiguousarray(truth.instance_ids[::k, ::k])
+        self.ids = self.ids_raw.astype(np.int64, copy=False)
+        rooms = truth.extra.get("room_ids")
+        self.rooms = None if rooms is None else np.ascontiguousarray(rooms[::k, ::k])
+
+
 class OracleEncoder(Encoder):
     """Encoder backend ``oracle``."""
 
@@ -60,6 +89,7 @@ class OracleEncoder(Encoder):
         self._goal_crc = 0
         self._uniform = False  # the goal is unknown to the prior and unknown_goal == "uniform"
         self._warned: set[str] = set()
+        self._lut_image = np.empty(0, np.float32)  # `_gather`'s output, kept between frames of one size
 
     def reset(self, goal: str, confusers: list[str], seed: int) -> None:
         goal_n = normalize(goal)
@@ -94,49 +124,47 @@ class OracleEncoder(Encoder):
             self._offsets[key] = float(rng.normal(0.0, self.settings.scene_noise_std))
         return self._offsets[key]
 
-    def _view_error(self, obs: Observation) -> float:
+    def _view_error(self, obs: Observation, view: "_View | None" = None) -> float:
         """'visible' model: pixel-share-weighted mean of the fixed offsets of what the view shows."""
-        truth, k = obs.truth, self.settings.truth_stride
-        ids = truth.instance_ids[::k, ::k].ravel().astype(np.int64)
-        rooms = truth.extra.get("room_ids")
-        if rooms is not None:
-            r = rooms[::k, ::k].ravel().astype(np.int64)
+        v = view or _View(obs, self.settings.truth_stride)
+        ids = v.ids.ravel()
+        if v.rooms is not None:
+            r = v.rooms.ravel().astype(np.int64)
             things = np.where(ids > 0, ids, np.where(r >= 0, -2 - r, 0))
         else:
             things = ids  # no room image: every surface counts as one background thing, id 0
-        keys, counts = np.unique(things, return_counts=True)
-        if rooms is not None:  # thing 0 is then a pixel that hit nothing (no instance, room -1): it shows nothing
+        keys, counts = _sorted_counts(things)
+        if v.rooms is not None:  # thing 0 is then a pixel that hit nothing (no instance, room -1): it shows nothing
             keys, counts = keys[keys != 0], counts[keys != 0]
-        scene = str(truth.extra.get("scene_id", ""))
+        scene = str(obs.truth.extra.get("scene_id", ""))
         return float(sum(c * self._offset(scene, int(t)) for t, c in zip(keys, counts)) / ids.size)
 
-    def _view_rng(self, obs: Observation) -> np.random.Generator:
+    def _view_rng(self, obs: Observation, view: "_View | None" = None) -> np.random.Generator:
         """'visible' model: a generator seeded by a hash of the view, so the same view draws the same noise."""
-        truth, k = obs.truth, self.settings.truth_stride
-        h = zlib.crc32(np.ascontiguousarray(truth.instance_ids[::k, ::k]).tobytes())
-        rooms = truth.extra.get("room_ids")
-        if rooms is not None:
-            h = zlib.crc32(np.ascontiguousarray(rooms[::k, ::k]).tobytes(), h)
-        h = zlib.crc32(str(truth.extra.get("scene_id", "")).encode(), h)
+        v = view or _View(obs, self.settings.truth_stride)
+        h = zlib.crc32(v.ids_raw)
+        if v.rooms is not None:
+            h = zlib.crc32(v.rooms, h)
+        h = zlib.crc32(str(obs.truth.extra.get("scene_id", "")).encode(), h)
         return np.random.default_rng([h, self._goal_crc])
 
-    def semantic_prior(self, obs: Observation) -> float:
+    def semantic_prior(self, obs: Observation, view: "_View | None" = None) -> float:
         """Prior in [0, 1] that the goal is in or near what the frame shows (rooms and objects)."""
         s, truth = self.settings, obs.truth
-        k = s.truth_stride
-        rooms = truth.extra.get("room_ids")
+        v = view or _View(obs, s.truth_stride)
+        rooms = v.rooms
         types = truth.extra.get("room_types", {})
         if self._uniform:  # unknown_goal == "uniform": no room or object knowledge of this goal
             return float(room_prior(self.goal, ""))
         room_term = 0.0
         if rooms is not None:
-            r = rooms[::k, ::k].ravel()
+            r = rooms.ravel()
             r = r[r >= 0]
             if len(r):
                 counts = np.bincount(r)
                 nz = np.flatnonzero(counts)
                 room_term = float(sum(counts[i] * room_prior(self.goal, types.get(int(i), "")) for i in nz) / counts.sum())
-        ids = truth.instance_ids[::k, ::k].ravel()
+        ids = v.ids.ravel()
         counts = np.bincount(ids)
         total = ids.size
         obj_term = 0.0
@@ -146,15 +174,23 @@ class OracleEncoder(Encoder):
                 obj_term = max(obj_term, near_prior(self.goal, normalize(cat)))
         return s.prior_room_weight * room_term + (1.0 - s.prior_room_weight) * obj_term
 
+    def _gather(self, lut: np.ndarray, ids: np.ndarray) -> np.ndarray:
+        """``lut[ids]`` (float32, the shape of ``ids``) into a buffer kept between frames: ``np.take`` with an
+        output is a third cheaper than fancy indexing, which allocates the 1.2 MB frame anew each time."""
+        if self._lut_image.shape != ids.shape:
+            self._lut_image = np.empty(ids.shape, np.float32)
+        return np.take(lut, ids, out=self._lut_image)
+
     def encode(self, obs: Observation) -> Features:
         if obs.truth is None:
             raise ValueError("the oracle encoder needs ground truth (Observation.truth): use it with a simulator")
         s, truth = self.settings, obs.truth
         visible = s.noise_model == "visible"
-        rng = self._view_rng(obs) if visible else self._rng
+        view = _View(obs, s.truth_stride)  # the strided images, taken once for every statistic below
+        rng = self._view_rng(obs, view) if visible else self._rng
         ids = truth.instance_ids
         k = s.truth_stride
-        ids_s, depth_s = ids[::k, ::k].ravel(), obs.depth_m[::k, ::k].ravel()
+        ids_s, depth_s = view.ids.ravel(), obs.depth_m[::k, ::k].ravel()
         n = max(int(ids_s.max()) + 1, max(truth.categories, default=0) + 1)  # ids the strided counts can meet
         counts = np.bincount(ids_s, minlength=n)
         valid = depth_s > 0
@@ -172,10 +208,10 @@ class OracleEncoder(Encoder):
                 goal_share += g * g * counts[i] / ids_s.size
         if lut.any():
             lut = np.pad(lut, (0, max(int(ids.max()) + 1 - n, 0)))  # an id off the strided grid scores 0
-            coverage = cv2.resize(lut[ids], (s.patch_cols, s.patch_rows), interpolation=cv2.INTER_AREA)
+            coverage = cv2.resize(self._gather(lut, ids), (s.patch_cols, s.patch_rows), interpolation=cv2.INTER_AREA)
         else:  # nothing goal-like in view (most frames): the area average of zeros
             coverage = np.zeros((s.patch_rows, s.patch_cols), np.float32)
-        prior = self.semantic_prior(obs)
+        prior = self.semantic_prior(obs, view)
         smooth = cv2.resize(rng.normal(0.0, s.patch_lowfreq_std, (6, 6)).astype(np.float32), (s.patch_cols, s.patch_rows),
                             interpolation=cv2.INTER_LINEAR)
         patch = (s.patch_bg_mean + s.patch_prior_gain * prior + smooth
@@ -184,5 +220,5 @@ class OracleEncoder(Encoder):
         if rng.random() < s.spurious_rate:
             patch[rng.integers(s.patch_rows), rng.integers(s.patch_cols)] += rng.uniform(s.spurious_min, s.spurious_max)
         scene = (s.scene_base + s.scene_prior_weight * prior + s.scene_goal_weight * min(1.0, goal_share / s.scene_goal_saturation)
-                 + (self._view_error(obs) if visible else rng.normal(0.0, s.scene_noise_std)))
+                 + (self._view_error(obs, view) if visible else rng.normal(0.0, s.scene_noise_std)))
         return Features(float(np.clip(scene, 0.0, 1.0)), patch, {"image_size": ids.shape, "semantic_prior": prior})
