@@ -151,6 +151,30 @@ def test_instance_stats_are_numpys_bincounts_and_boxes():
         instance_stats(ids, depth)
 
 
+def test_instance_stats_by_runs_equal_numpys_on_blocky_frames():
+    """Frames of overlapping blocks (long runs, as rendered instances are) and scattered pixels: the
+    run-by-run pass gives numpy's counts, depth sums (bit for bit) and boxes."""
+    from aecnav_plugins.detectors.oracle.detector import instance_stats
+
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        ids = np.zeros((120, 160), np.int32)
+        for _ in range(int(rng.integers(1, 15))):
+            r0, c0 = int(rng.integers(0, 110)), int(rng.integers(0, 150))
+            ids[r0:r0 + int(rng.integers(1, 60)), c0:c0 + int(rng.integers(1, 90))] = int(rng.integers(1, 300))
+        ids[rng.random(ids.shape) < 0.02] = int(rng.integers(1, 300))
+        depth = rng.uniform(0.2, 6.0, ids.shape).astype(np.float32)
+        depth[rng.random(ids.shape) < 0.2] = 0.0
+        counts, depth_sum, depth_n, box = instance_stats(ids, depth)
+        flat, valid = ids.ravel(), depth.ravel() > 0
+        assert len(counts) == ids.max() + 1 and np.array_equal(counts, np.bincount(flat))
+        assert np.array_equal(depth_sum, np.bincount(flat[valid], weights=depth.ravel()[valid], minlength=len(counts)))
+        assert np.array_equal(depth_n, np.bincount(flat[valid], minlength=len(counts)))
+        for inst in np.unique(ids):
+            ys, xs = np.nonzero(ids == inst)
+            assert tuple(box[inst]) == (ys.min(), ys.max(), xs.min(), xs.max())
+
+
 @pytest.mark.parametrize("where", ["inside", "corner", "edge"])
 def test_a_detection_worked_out_on_its_crop_equals_one_worked_out_on_the_whole_image(where):
     """The ragged band, its random flips and the box from a crop with a pixel to spare are those of

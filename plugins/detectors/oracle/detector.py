@@ -41,35 +41,46 @@ def instance_stats(ids, depth):
     (float64, in pixel order, as ``np.bincount`` adds) and count of its valid (> 0) depths, and its
     pixel box (row min, row max, col min, col max; inclusive)."""
     h, w = ids.shape
-    n = 1
+    lo, hi = 0, 0  # a min and max with no branch that leaves the loop, so the pass vectorises
     for i in range(h):
         for j in range(w):
-            if ids[i, j] < 0:
-                raise ValueError("instance ids must be >= 0 (0 is structure)")
-            if ids[i, j] + 1 > n:
-                n = ids[i, j] + 1
+            lo = min(lo, ids[i, j])
+            hi = max(hi, ids[i, j])
+    if lo < 0:
+        raise ValueError("instance ids must be >= 0 (0 is structure)")
+    n = hi + 1
     counts = np.zeros(n, np.int64)
     depth_sum = np.zeros(n)
     depth_n = np.zeros(n, np.int64)
     box = np.empty((n, 4), np.int64)
     box[:, 0] = box[:, 2] = 1 << 40
     box[:, 1] = box[:, 3] = -1
+    # run by run along each row (an instance covers runs of pixels): its depths still add in pixel
+    # order, in a register, and its count and box change once a run, not once a pixel
     for i in range(h):
-        for j in range(w):
+        j = 0
+        while j < w:
             v = ids[i, j]
-            counts[v] += 1
-            d = depth[i, j]
-            if d > 0:
-                depth_sum[v] += np.float64(d)
-                depth_n[v] += 1
+            j0 = j
+            total = depth_sum[v]
+            valid = depth_n[v]
+            while j < w and ids[i, j] == v:
+                d = depth[i, j]
+                if d > 0:
+                    total += np.float64(d)
+                    valid += 1
+                j += 1
+            depth_sum[v] = total
+            depth_n[v] = valid
+            counts[v] += j - j0
             if i < box[v, 0]:
                 box[v, 0] = i
             if i > box[v, 1]:
                 box[v, 1] = i
-            if j < box[v, 2]:
-                box[v, 2] = j
-            if j > box[v, 3]:
-                box[v, 3] = j
+            if j0 < box[v, 2]:
+                box[v, 2] = j0
+            if j - 1 > box[v, 3]:
+                box[v, 3] = j - 1
     return counts, depth_sum, depth_n, box
 
 
