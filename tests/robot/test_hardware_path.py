@@ -127,10 +127,12 @@ def test_a_refused_stopmove_is_followed_by_damp_and_reported_then_clearing_stand
     try:
         s.send(P.CmdMode(P.Mode.ARM))
         assert s.wait_for(P.Status, 3.0, lambda b: b.state == P.BridgeState.IDLE), "not armed"
-        s.send(P.CmdVel(0.2, 0.0, 0.0, ttl_ms=300))
-        go2.send({"fail": "StopMove", "code": 3104, "count": 2})  # both tries of the bridge
         t0 = time.monotonic()
-        s.send(P.CmdStop(P.StopLevel.SOFT))
+        # armed first: the emulator acknowledges a control line in up to a few hundred ms under load, longer than the
+        # CMD_VEL's ttl, so a failure armed after the CMD_VEL could be spent on the ttl's own stop before t0
+        go2.send({"fail": "StopMove", "code": 3104, "count": 2})  # both tries of the bridge
+        s.send(P.CmdVel(0.2, 0.0, 0.0, ttl_ms=300))
+        s.send(P.CmdStop(P.StopLevel.SOFT))  # this stop or the ttl's, whichever comes first, is refused twice
         damp = go2.wait_event(lambda e: e.get("api") == "Damp", 5.0, since=t0)
         assert damp is not None, go2.tail()
         refused = [e for e in go2.events if e.get("api") == "StopMove" and e["t"] >= t0 and e["code"] == 3104]
