@@ -186,8 +186,9 @@ class ProceduralWorld(World):
             "spec": episode, "scene": scene, "xy": np.array([x, y]), "yaw": float(episode.start_yaw_rad), "steps": 0,
             "path": 0.0, "collisions": 0, "stopped": False, "t": 0.0, "goal_ids": goal_ids, "goal_px_max": 0,
             "goal_lut": self._goal_lut(scene, goal_ids), "first_sighting": None,
-            "ep_from_house": np.linalg.inv(planar_pose(x, y, 0.0, float(episode.start_yaw_rad))),
+            "house_from_ep": planar_pose(x, y, 0.0, float(episode.start_yaw_rad)),  # the start pose
         }
+        self._ep["ep_from_house"] = np.linalg.inv(self._ep["house_from_ep"])
         self._ep["start_geo"] = scene.geodesic(episode.object_category, self._ep["xy"])
         return self._observe()
 
@@ -306,7 +307,7 @@ class ProceduralWorld(World):
         """Geodesic metres from ``xy`` (episode frame) to the nearest view point of the current goal; inf if
         unreachable or off the house. Ground truth, for benchmarks that bound what a perfect prior could do."""
         ep = self._ep
-        house_from_ep = np.linalg.inv(ep["ep_from_house"])
+        house_from_ep = ep["house_from_ep"]  # not inverted per call: the diagnostics ask every step
         p = house_from_ep[:2, :2] @ np.asarray(xy, float)[:2] + house_from_ep[:2, 3]
         return float(ep["scene"].geodesic(ep["spec"].object_category, p))
 
@@ -318,7 +319,7 @@ class ProceduralWorld(World):
 
         ep = self._ep
         house = ep["scene"].house
-        house_from_ep = np.linalg.inv(ep["ep_from_house"])
+        house_from_ep = ep["house_from_ep"]  # not inverted per call: the diagnostics ask every step
         p = house_from_ep[:2, :2] @ np.asarray(xy, float)[:2] + house_from_ep[:2, 3]
         room = int(house.room_at(p))
         goal_ids = set(ep["goal_ids"])
