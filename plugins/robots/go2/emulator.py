@@ -9,7 +9,10 @@ Like lerobot's ``MockRobot``, this is a real backend, not a test fake: ``aecnav 
   watchdog must act well before that.
 - Odometry: the exact integrated pose (the house frame is the odometry frame), stamped on update.
 - Camera: the procedural renderer at the configured size, a level camera ``camera_height`` over the
-  floor looking forward; depth in millimetres (depth_scale 0.001, as a D455).
+  floor looking forward; depth in millimetres (depth_scale 0.001, as a D455). Houses are built and
+  every frame is rendered in one thread of the emulator's own, whichever thread asks: the
+  rasteriser's OpenGL context is current in the thread that made it only, and frames asked for from
+  another come from the ray caster.
 - Ground truth (instance and room ids, categories, geodesic distance to the goal) comes with every
   frame for the oracle perception; it is EMULATOR ONLY and a real bridge never has it.
 
@@ -21,6 +24,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -100,6 +104,7 @@ class EmulatedRobot:
         self._yaw = 0.0
         self._pose_t = time.monotonic()
         self._thread: threading.Thread | None = None
+        self._camera: ThreadPoolExecutor | None = None  # the one thread the houses are built and rendered in
         self._stop = threading.Event()
         self.trace: list[tuple[float, tuple[float, float, float]]] = []
         """(monotonic s, commanded velocity) at each change of the commanded velocity (tests measure stops with it)."""
@@ -115,15 +120,16 @@ class EmulatedRobot:
         """Place the robot at the start of the first episode asking for ``goal`` (None: episode 0).
 
         Returns False (and keeps the current scenario) when no episode has that goal."""
-        episodes = self.world.episodes()
+        episodes = self._on_camera(self.world.episodes)  # generating a set builds houses: their GL context too
         if goal is not None:
             episodes = [e for e in episodes if e.object_category == goal]
             if not episodes:
                 return False
         ep = episodes[0]
+        scene = self._on_camera(lambda: self.world.scene(ep.scene_id))  # a house's renderer takes its thread's GL context
         with self._lock:
             self.episode, self.goal = ep, ep.object_category
-            self._scene = self.world.scene(ep.scene_id)
+            self._scene = scene
             self._xy = np.array(ep.start_position[:2], float)
             self._yaw = float(ep.start_yaw_rad)
             self._cmd, self._cmd_until = (0.0, 0.0, 0.0), 0.0
@@ -175,7 +181,11 @@ class EmulatedRobot:
     # -- physics --------------------------------------------------------------------------
 
     def start(self) -> "EmulatedRobot":
+        """Run the physics thread, once the camera is warm: the first frame builds the house's renderer
+        and navigation field (and compiles their kernels on a machine with no cache, seconds), so a
+        bridge that serves this robot sends its first frame at its usual rate."""
         if self._thread is None:
+            self.capture()
             self._thread = threading.Thread(target=self._run, name="go2-emulator-physics", daemon=True)
             self._thread.start()
         return self
@@ -220,6 +230,17 @@ class EmulatedRobot:
 
     def capture(self) -> Captured:
         """Render the current view (call it off the event loop: it takes milliseconds)."""
+        return self._on_camera(self._capture)
+
+    def _on_camera(self, fn: Any) -> Any:
+        """``fn()`` run in the camera's thread."""
+        with self._lock:
+            if self._camera is None:
+                self._camera = ThreadPoolExecutor(1, thread_name_prefix="go2-emulator-camera")
+            camera = self._camera
+        return camera.submit(fn).result()
+
+    def _capture(self) -> Captured:
         with self._lock:
             xy, yaw, scene, goal = self._xy.copy(), self._yaw, self._scene, self.goal
             self._frame_no += 1
@@ -235,6 +256,10 @@ class EmulatedRobot:
         if self._thread is not None:
             self._thread.join(timeout=1.0)
             self._thread = None
+        with self._lock:
+            camera, self._camera = self._camera, None
+        if camera is not None:
+            camera.shutdown(wait=True)
 
 
 def render_view(scene: Any, camera: CameraIntrinsics, camera_height: float, xy: np.ndarray, yaw: float,

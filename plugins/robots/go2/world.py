@@ -32,6 +32,9 @@ from aecnav_plugins.robots.go2.images import decode_color, decode_depth
 from aecnav_plugins.robots.go2.settings import Go2Settings
 
 FRAME_WAIT_S = 2.0
+"""How long a step waits for a frame captured after its motion ended (seconds). The episode's first
+frame may wait ``connect_timeout_s``: a camera that has just started (or an emulator building its
+house) takes longer to send its first one."""
 SETTLE_S = 1.0
 """After a motion, frames whose pose still moves are passed over for up to this long (seconds)."""
 REST_MPS, REST_RADPS = 0.02, 0.05
@@ -89,7 +92,7 @@ class Go2World(Robot):
         self._arm()
         self._stopped, self._steps, self._path, self._last_xy = False, 0, 0.0, None
         self._collided_moves = 0
-        frame = self._settled_frame(time.time_ns())
+        frame = self._settled_frame(time.time_ns(), max(FRAME_WAIT_S, self.settings.connect_timeout_s))
         x, y, yaw = frame.pose.x, frame.pose.y, frame.pose.yaw
         self._ep_from_odom = np.linalg.inv(planar_pose(x, y, 0.0, yaw))
         self._grid_yaw = yaw
@@ -272,12 +275,12 @@ class Go2World(Robot):
 
     # -- frames ---------------------------------------------------------------------------
 
-    def _settled_frame(self, after_ns: int) -> P.Frame:
+    def _settled_frame(self, after_ns: int, wait_s: float = FRAME_WAIT_S) -> P.Frame:
         """The first frame captured after ``after_ns`` whose pose is at rest (or the newest one after
         ``SETTLE_S``): a stop reaches the motors after the bridge reports the motion's end, and a
         decision (a STOP check above all) made on a frame of a robot still turning acts on a pose the
         robot has left by the time the next action starts."""
-        f = self._fresh_frame(after_ns)
+        f = self._fresh_frame(after_ns, wait_s)
         deadline = time.monotonic() + SETTLE_S
         while not _at_rest(f.pose) and time.monotonic() < deadline:
             nxt = self.client.wait_frame(self.client.to_local_ns(f.t_capture_ns), max(0.0, deadline - time.monotonic()))
@@ -286,16 +289,16 @@ class Go2World(Robot):
             f = nxt
         return f
 
-    def _fresh_frame(self, after_ns: int) -> P.Frame:
+    def _fresh_frame(self, after_ns: int, wait_s: float = FRAME_WAIT_S) -> P.Frame:
         c = self.client
-        f = c.wait_frame(after_ns, FRAME_WAIT_S)
+        f = c.wait_frame(after_ns, wait_s)
         if f is None and not c.health.connected:  # the link dropped: the bridge stopped the robot; resume
             self.connect()
             self._arm()
-            f = c.wait_frame(after_ns, FRAME_WAIT_S)
+            f = c.wait_frame(after_ns, wait_s)
         if f is None:
             h = c.health
-            raise AecnavError(f"no fresh frame from the robot within {FRAME_WAIT_S:.0f} s (link "
+            raise AecnavError(f"no fresh frame from the robot within {wait_s:.0f} s (link "
                               f"{'up' if h.connected else 'down'}, {h.stale_dropped} stale frames dropped)")
         return f
 
