@@ -130,3 +130,45 @@ def test_turns_end_on_the_start_heading_plus_whole_turns_with_the_robot_at_rest(
         assert all(abs(r["frame_velocity"][2]) < 0.05 for r in rows)  # decided on a frame of the robot at rest
     finally:
         world.close()
+
+
+class _SlowCamera:
+    """The emulated robot, with a camera that takes ``delay_s`` per frame while ``slow`` is set (a D455 that
+    has just started, a house being built)."""
+
+    def __init__(self, robot, delay_s: float):
+        self._robot, self.delay_s, self.slow = robot, delay_s, True
+
+    def capture(self):
+        if self.slow:
+            time.sleep(self.delay_s)
+        return self._robot.capture()
+
+    def __getattr__(self, name):
+        return getattr(self._robot, name)
+
+
+def test_the_first_frame_may_take_the_connect_timeout_and_a_later_stall_is_a_clear_error(emulated_robot, token_env):
+    from aecnav_cli.errors import AecnavError
+    from aecnav_plugins.robots.go2 import world as go2_world
+
+    from .conftest import BridgeThread
+
+    emulated_robot.set_goal(None)
+    camera = _SlowCamera(emulated_robot, 3.0)  # past the 2 s a step waits for its frame
+    bridge = BridgeThread(camera, frame_hz=20.0).start()
+    world = Go2World(Go2Settings(url=bridge.url, truth=True, connect_timeout_s=10.0))
+    try:
+        assert go2_world.FRAME_WAIT_S < camera.delay_s < world.settings.connect_timeout_s
+        obs = world.reset(world.episodes()[0], 0)  # the first frame comes 3 s after the session starts
+        assert obs.position_xy == pytest.approx([0.0, 0.0], abs=0.02)
+        camera.slow = False
+        world.act(Action.TURN_LEFT)
+        camera.slow = True
+        with pytest.raises(AecnavError, match=r"no fresh frame from the robot within 2 s \(link up"):
+            world.act(Action.TURN_LEFT)
+    finally:
+        camera.slow = False
+        world.close()
+        bridge.close()
+        emulated_robot.stop()
