@@ -33,6 +33,16 @@ def test_frames_asked_from_any_thread_are_the_same_frames(emulated_robot):
     np.testing.assert_array_equal(there.truth["instance_ids"], here.truth["instance_ids"])
 
 
+def test_the_camera_thread_asking_for_a_frame_gets_it_at_once(emulated_robot):
+    """A frame asked for from the camera's own thread (a scenario change that renders) is rendered
+    there, not queued behind the task asking for it (which would never end)."""
+    out: list = []
+    t = threading.Thread(target=lambda: out.append(emulated_robot._on_camera(emulated_robot.capture)), daemon=True)
+    t.start()
+    t.join(timeout=30)
+    assert not t.is_alive() and out and out[0].rgb.shape == (120, 160, 3)
+
+
 _PROBE = r"""
 import json, threading
 import numpy as np

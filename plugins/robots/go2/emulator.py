@@ -105,6 +105,7 @@ class EmulatedRobot:
         self._pose_t = time.monotonic()
         self._thread: threading.Thread | None = None
         self._camera: ThreadPoolExecutor | None = None  # the one thread the houses are built and rendered in
+        self._camera_ident: int | None = None  # that thread's ident, once it runs
         self._stop = threading.Event()
         self.trace: list[tuple[float, tuple[float, float, float]]] = []
         """(monotonic s, commanded velocity) at each change of the commanded velocity (tests measure stops with it)."""
@@ -233,10 +234,13 @@ class EmulatedRobot:
         return self._on_camera(self._capture)
 
     def _on_camera(self, fn: Any) -> Any:
-        """``fn()`` run in the camera's thread."""
+        """``fn()`` run in the camera's thread (at once when called from it)."""
+        if threading.get_ident() == self._camera_ident:
+            return fn()
         with self._lock:
             if self._camera is None:
-                self._camera = ThreadPoolExecutor(1, thread_name_prefix="go2-emulator-camera")
+                self._camera = ThreadPoolExecutor(1, thread_name_prefix="go2-emulator-camera",
+                                                  initializer=lambda: setattr(self, "_camera_ident", threading.get_ident()))
             camera = self._camera
         return camera.submit(fn).result()
 
