@@ -15,6 +15,13 @@ Grid file (YAML)::
         nav.explore.lambda_info: [0.0, 0.5, 1.0, 2.0]
         nav.explore.lambda_dist: [0.0, 0.5, 1.0, 1.5, 2.0]
 
+With ``seeds: [0, 1]`` in the grid file (or ``aecnav ablate --seeds 0,1``) every row runs the episodes
+once per ``run.seed`` (the per-episode random streams: the perception's noise draws), in
+``runs/<variant>--seed<S>/``, and the table pools them: an (episode, seed) of a row is paired with the
+same (episode, seed) of the base, a house is resampled with all its episodes under every seed, and a
+column gives each seed's SR. On the embedded sets one seed's SR moves by a few points under any
+small change (docs/ablations.md), which one seed's interval does not cover.
+
 Output folder: ``runs/<variant>/`` (a normal results folder each, so an interrupted ablation resumes
 by running the same command again), ``ablation.json`` (the manifest), ``table.md``, ``table.csv``
 and, for a two-axis grid, ``heatmap.png`` (needs matplotlib). Variants whose resolved configs are
@@ -95,6 +102,8 @@ class GridFile(_Model):
     bootstrap_samples: int = Field(2000, ge=100, description="house-clustered paired bootstrap resamples for the intervals")
     variants: list[Variant] = Field(default_factory=list, description="explicit rows")
     grid: Grid | None = Field(None, description="optional axes to cross")
+    seeds: list[int] | None = Field(None, min_length=1, description="run every row under each of these run.seed values "
+                                    "and pool them (the command line's --seeds wins)")
 
 
 def load_grid(path: Path) -> GridFile:
@@ -113,6 +122,8 @@ def load_grid(path: Path) -> GridFile:
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise AecnavError(f"{path}: variant names must be unique; repeated: {', '.join(dup)}")
+    if grid.seeds is not None and len(set(grid.seeds)) != len(grid.seeds):
+        raise AecnavError(f"{path}: seeds: each seed once; repeated: {', '.join(str(x) for x in sorted({x for x in grid.seeds if grid.seeds.count(x) > 1}))}")
     if grid.grid is not None and (not grid.grid.axes or any(not v for v in grid.grid.axes.values())):
         raise AecnavError(f"{path}: grid.axes needs at least one axis, each with at least one value")
     return grid
@@ -171,13 +182,27 @@ def _slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._=-]+", "_", name).strip("_") or "variant"
 
 
+def parse_seeds(text: str) -> list[int]:
+    """``--seeds 0,1,2`` as a list; a one-line error for anything else."""
+    parts = [t.strip() for t in str(text).split(",")]
+    try:
+        seeds = [int(t) for t in parts]
+    except ValueError:
+        raise AecnavError(f"--seeds {text!r}: give whole numbers separated by commas, e.g. --seeds 0,1") from None
+    if len(set(seeds)) != len(seeds):
+        raise AecnavError(f"--seeds {text!r}: each seed once")
+    return seeds
+
+
 def run_ablation(
     base_cfg: Any, grid_path: Path, *, episodes: int | None = None, out_dir: Path,
     progress: AblationProgress | None = None, registry: Any = None, runner_factory: Any = None, share_frames: bool = True,
+    seeds: list[int] | None = None,
 ) -> Path:
     """Run every row of ``grid_path`` on ``base_cfg``'s episodes; returns the path of ``table.md``.
 
-    ``episodes`` overrides ``run.episodes`` for every row. Running the same command again resumes.
+    ``episodes`` overrides ``run.episodes`` for every row. ``seeds`` (else the grid file's ``seeds``)
+    runs every row once per ``run.seed`` and pools them. Running the same command again resumes.
     ``share_frames``: rows that differ in ``nav`` alone run episode by episode on shared worlds
     (`aecnav_cli.bench.gridrun`: the same results, fewer renders); False runs row after row. Rows
     run with an injected ``registry`` or ``runner_factory`` (tests) always run row after row.
@@ -188,25 +213,30 @@ def run_ablation(
     out_dir = Path(out_dir)
     if episodes is not None:
         base_cfg = apply_overrides(base_cfg, [f"run.episodes={int(episodes)}"], registry)
+    seeds = list(seeds) if seeds is not None else (list(grid.seeds) if grid.seeds is not None else None)
     rows = expand(grid)
     cfgs = [apply_overrides(base_cfg, _overrides(v, grid_path), registry) if (v.set or v.config) else base_cfg for v in rows]
     by_key: dict[str, str] = {}
     manifest_rows = []
+    runs: dict[str, tuple[str, Any]] = {}  # folder -> (the first row's name, config), in row order
     for variant, cfg in zip(rows, cfgs):
-        key = json.dumps(R._comparable(cfg.to_data()), sort_keys=True)
-        folder = by_key.setdefault(key, f"runs/{_slug(variant.name)}")
+        per_seed = [(f"runs/{_slug(variant.name)}", cfg)] if seeds is None else [
+            (f"runs/{_slug(variant.name)}--seed{sd}", apply_overrides(cfg, [f"run.seed={sd}"], registry)) for sd in seeds]
+        folders = []
+        for name, c in per_seed:
+            folder = by_key.setdefault(json.dumps(R._comparable(c.to_data()), sort_keys=True), name)
+            runs.setdefault(folder, (variant.name, c))
+            folders.append(folder)
         manifest_rows.append({"name": variant.name, "group": variant.group, "set": variant.set, "config": variant.config,
-                              "folder": folder})
+                              "folder": folders[0], **({"folders": folders} if seeds is not None else {})})
     manifest = {
         "grid_file": str(grid_path), "base": grid.base, "bootstrap_samples": grid.bootstrap_samples,
         "seed": base_cfg.run.seed, "rows": manifest_rows,
         "grid": grid.grid.model_dump() if grid.grid is not None else None,
+        **({"seeds": seeds} if seeds is not None else {}),
     }
     out_dir.mkdir(parents=True, exist_ok=True)
     R.atomic_write_text(out_dir / MANIFEST, R.to_json(manifest, indent=2) + "\n")
-    runs: dict[str, tuple[str, Any]] = {}  # folder -> (the first row's name, config), in row order
-    for row, cfg in zip(manifest_rows, cfgs):
-        runs.setdefault(row["folder"], (row["name"], cfg))
     # rows that differ in nav alone run episode by episode in shared worlds (gridrun); the others one by one
     groups: dict[str, list[str]] = {}
     for folder, (_, cfg) in runs.items():
@@ -253,8 +283,16 @@ def ablation_rows(out_dir: Path) -> list[dict[str, Any]]:
     """
     out_dir = Path(out_dir)
     manifest = json.loads((out_dir / MANIFEST).read_text())
-    episodes = {r["folder"]: {e["episode_id"]: e for e in R.read_episodes(out_dir / r["folder"] / R.EPISODES_FILE)}
-                for r in manifest["rows"]}
+    seeds = manifest.get("seeds")
+
+    def pooled(row: dict) -> dict[str, dict]:
+        """The row's episodes by key: the episode id, or with seeds ``<id>--seed<S>`` over every seed's run."""
+        if seeds is None:
+            return {e["episode_id"]: e for e in R.read_episodes(out_dir / row["folder"] / R.EPISODES_FILE)}
+        return {f"{e['episode_id']}--seed{sd}": e for sd, folder in zip(seeds, row["folders"])
+                for e in R.read_episodes(out_dir / folder / R.EPISODES_FILE)}
+
+    episodes = {r["folder"]: pooled(r) for r in manifest["rows"]}
     budgets = {r["folder"]: _budget(out_dir / r["folder"]) for r in manifest["rows"]}
     base_folder = manifest["rows"][0]["folder"]
     base = episodes[base_folder]
@@ -276,6 +314,8 @@ def ablation_rows(out_dir: Path) -> list[dict[str, Any]]:
             "d_sighting": None, "d_sighting_lo": None, "d_sighting_hi": None,
             "houses": len({str(base[k].get("scene_id")) for k in shared}) if shared else 0,
             "same_run_as": None if same_as == row["name"] else same_as,
+            "sr_by_seed": None if seeds is None else [
+                summarize_records(R.read_episodes(out_dir / f / R.EPISODES_FILE))["sr"] for f in row["folders"]],
         }
         if i > 0 and shared:
             houses = [str(base[k].get("scene_id")) for k in shared]
@@ -308,6 +348,16 @@ def _n(x: float | None, fmt: str) -> str:
 COLUMNS = ("group", "variant", "n", "SR", "SPL", "steps", "first sighting (median / mean)", "never sighted %", "s/episode",
            "ms/step", "gate skip %", "dSR vs base [95% CI]", "dSPL vs base [95% CI]", "d first sighting vs base [95% CI]")
 """Table columns; every interval is house-clustered (``INTERVAL_NOTE``)."""
+SEED_COLUMN = "SR by seed"
+"""The column after SR of a table run under several seeds (``seeds``): each seed's SR, in order."""
+
+
+def table_columns(rows: list[dict[str, Any]]) -> tuple[str, ...]:
+    """`COLUMNS`, with `SEED_COLUMN` after SR when the rows ran under several seeds."""
+    if not any(r.get("sr_by_seed") is not None for r in rows):
+        return COLUMNS
+    at = COLUMNS.index("SR") + 1
+    return COLUMNS[:at] + (SEED_COLUMN,) + COLUMNS[at:]
 
 
 def _ci(r: dict[str, Any], key: str, fmt) -> str:
@@ -318,7 +368,8 @@ def _cells(r: dict[str, Any]) -> list[str]:
     n = f"{r['n']}" + (f" ({r['errors']} err)" if r["errors"] else "")
     name = r["variant"] + (f" (= {r['same_run_as']})" if r.get("same_run_as") else "")
     sighting = "-" if r.get("sighting_median") is None else f"{r['sighting_median']:.0f} / {r['sighting_mean']:.1f}"
-    return [r["group"], name, n, _p(r["sr"]), _p(r["spl"]), _n(r["steps"], "{:.1f}"), sighting, _p(r.get("never_sighted")),
+    by_seed = [" / ".join(_p(x) for x in r["sr_by_seed"])] if r.get("sr_by_seed") is not None else []
+    return [r["group"], name, n, _p(r["sr"]), *by_seed, _p(r["spl"]), _n(r["steps"], "{:.1f}"), sighting, _p(r.get("never_sighted")),
             _n(r["s_per_episode"], "{:.2f}"), _n(r["ms_per_step"], "{:.1f}"), _p(r["gate_skip_rate"]),
             _ci(r, "d_sr", lambda x: _p(x, True)), _ci(r, "d_spl", lambda x: _p(x, True)),
             _ci(r, "d_sighting", lambda x: f"{x:+.1f}")]
@@ -326,7 +377,8 @@ def _cells(r: dict[str, Any]) -> list[str]:
 
 def table_markdown(rows: list[dict[str, Any]]) -> str:
     """The comparison table as GitHub markdown (SR, SPL, skip rate and dSR in percent points)."""
-    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "|".join("---" for _ in COLUMNS) + "|"]
+    columns = table_columns(rows)
+    lines = ["| " + " | ".join(columns) + " |", "|" + "|".join("---" for _ in columns) + "|"]
     lines += ["| " + " | ".join(c.replace("|", "\\|") for c in _cells(r)) + " |" for r in rows]
     return "\n".join(lines) + "\n"
 
@@ -353,6 +405,10 @@ def write_tables(out_dir: Path) -> Path:
             "median / mean over the episodes that sighted the goal). Differences are variant - base over the same episodes "
             "(d first sighting counts an episode that never sighted the goal at the step budget); intervals: "
             f"{INTERVAL_NOTE} ({houses} house{'' if houses == 1 else 's'}, {manifest.get('bootstrap_samples', 2000)} resamples, seed {manifest.get('seed', 0)}).\n")
+    if manifest.get("seeds") is not None:
+        seeds = ", ".join(str(x) for x in manifest["seeds"])
+        note += (f"Every row ran each episode under run.seed {seeds}; n counts (episode, seed) pairs, each paired with the "
+                 "base's same pair, and a drawn house brings all its pairs. SR by seed: each seed's SR, in that order.\n")
     warn = house_warning(rows)
     head = f"# Ablation: {manifest['grid_file']}\n\n" + (f"> **{warn}**\n\n" if warn else "")
     R.atomic_write_text(out_dir / "table.md", head + table_markdown(rows) + "\n" + note)
@@ -360,9 +416,13 @@ def write_tables(out_dir: Path) -> Path:
     fields = ["group", "variant", "n", "errors", "sr", "spl", "steps", "s_per_episode", "ms_per_step",
               "gate_skip_rate", "d_sr", "d_sr_lo", "d_sr_hi", "folder", "same_run_as", "sighting_median", "sighting_mean",
               "never_sighted", "d_spl", "d_spl_lo", "d_spl_hi", "d_sighting", "d_sighting_lo", "d_sighting_hi", "houses"]
+    csv_rows = rows
+    if manifest.get("seeds") is not None:
+        fields.append("sr_by_seed")  # space-separated, in the order of the manifest's seeds
+        csv_rows = [{**r, "sr_by_seed": " ".join("" if x is None else f"{x:.4f}" for x in r["sr_by_seed"])} for r in rows]
     writer = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
-    writer.writerows(rows)
+    writer.writerows(csv_rows)
     R.atomic_write_text(out_dir / "table.csv", buf.getvalue())
     grid = manifest.get("grid")
     if grid and len(grid["axes"]) == 2:

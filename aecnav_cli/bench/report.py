@@ -173,23 +173,24 @@ def episode_table(result_dir: Path, episodes: list[dict[str, Any]]) -> str:
 
 def ablation_sections(out_dir: Path) -> str:
     """The HTML sections of an ablation folder."""
-    from aecnav_cli.bench.ablate import COLUMNS, _cells, ablation_rows, house_warning
+    from aecnav_cli.bench.ablate import _cells, ablation_rows, house_warning, table_columns
     from aecnav_cli.bench.stats import INTERVAL_NOTE
 
     out_dir = Path(out_dir)
     manifest = json.loads(R.read_text_nofollow(out_dir / "ablation.json"))
-    for row in manifest.get("rows") or []:  # each variant's folder is a real folder in this one, never a link elsewhere
-        folder = out_dir / str(row.get("folder"))
-        if os.path.abspath(folder).startswith(os.path.abspath(out_dir) + os.sep):
-            R.check_not_link(folder, folder=True)
-            R.check_results_folder(folder)
-        else:
-            raise AecnavError(f"{out_dir / 'ablation.json'}: variant folder {str(row.get('folder'))[:80]!r} is not inside "
-                              f"{out_dir}; a report reads only the folder it is given")
+    for row in manifest.get("rows") or []:  # each variant's folders are real folders in this one, never links elsewhere
+        for name in [row.get("folder"), *(row.get("folders") or [])]:
+            folder = out_dir / str(name)
+            if os.path.abspath(folder).startswith(os.path.abspath(out_dir) + os.sep):
+                R.check_not_link(folder, folder=True)
+                R.check_results_folder(folder)
+            else:
+                raise AecnavError(f"{out_dir / 'ablation.json'}: variant folder {str(name)[:80]!r} is not inside "
+                                  f"{out_dir}; a report reads only the folder it is given")
     rows = ablation_rows(out_dir)
     warn = house_warning(rows)
     parts = ["<h2>Variants</h2>", f'<p class="warning"><strong>{_e(warn)}</strong></p>' if warn else "",
-             _table(COLUMNS, [_cells(r) for r in rows]),
+             _table(table_columns(rows), [_cells(r) for r in rows]),
              '<p class="note">SR, SPL, never sighted, gate skip, dSR and dSPL in %; first sighting in steps. Differences are '
              'paired over the same episodes; intervals: ' + INTERVAL_NOTE + '.</p>']
     heat = out_dir / "heatmap.png"

@@ -356,16 +356,19 @@ def ablate(
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="ablation folder (default: results/ablate-<timestamp>); rerun to resume"),
     spread_houses: bool = typer.Option(False, "--spread-houses", help="take the episodes round-robin over the houses "
                                        "(run.spread_houses=true): a small subset the intervals can use"),
+    seeds: Optional[str] = typer.Option(None, "--seeds", help="run every row under each of these run.seed values and pool "
+                                        "them, e.g. 0,1 (the grid file's seeds otherwise)"),
     trust_remote_code: bool = TrustOption,
 ) -> None:
     """Run every variant of a grid on the same episodes; write table.md, table.csv (and a lambda heatmap)."""
-    from aecnav_cli.bench.ablate import run_ablation
+    from aecnav_cli.bench.ablate import parse_seeds, run_ablation
     from aecnav_cli.bench.benchmark import default_out_dir
     from aecnav_cli.bench.progress import ablation_progress
     from aecnav_cli.config import load_config
 
     from aecnav_cli.files.safeyaml import read_yaml_file
 
+    seed_list = parse_seeds(seeds) if seeds is not None else None  # bad input refused before anything runs
     read_yaml_file(grid, "grid file")  # size, nesting and alias limits before the grid is parsed
     cfg = load_config(config, [*(overrides or []), *(["run.spread_houses=true"] if spread_houses else [])])
     if trust_remote_code:
@@ -376,7 +379,7 @@ def ablate(
         stamp = default_out_dir()
         out = stamp.parent / f"ablate-{stamp.name}"
     with ablation_progress(console) as progress:
-        table = run_ablation(cfg, grid, episodes=episodes, out_dir=out, progress=progress)
+        table = run_ablation(cfg, grid, episodes=episodes, out_dir=out, progress=progress, seeds=seed_list)
     console.print(Path(table).read_text())
     console.print(f"tables: {table}, {Path(table).with_suffix('.csv')}")
     from aecnav_cli.bench.ablate import ablation_rows, house_warning
