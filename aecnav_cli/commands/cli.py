@@ -386,7 +386,7 @@ def ablate(
 
     warn = house_warning(ablation_rows(Path(out)))
     if warn:
-        console.print(f"[bold yellow]{warn}[/]")
+        console.print(warn, style="bold yellow")  # markup is off: the text is printed as it is
 
 
 @app.command()

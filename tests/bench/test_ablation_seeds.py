@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -136,3 +137,23 @@ def test_the_command_refuses_bad_seeds_before_running_anything(tmp_path):
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "--seeds" in lines[0] and "whole numbers" in lines[0]
     assert not out.exists()
+
+
+def test_the_command_runs_real_rows_under_two_seeds_and_warns_in_plain_text(tmp_path):
+    """The real world and method through `aecnav ablate --seeds` (rows differing in nav alone share their
+    worlds per seed); 2 episodes of one house, so the few-houses warning follows the table, as text."""
+    grid = tmp_path / "grid.yaml"
+    grid.write_text("base: full\nbootstrap_samples: 200\nvariants:\n  - {name: no gate, set: {nav.gate.enabled: false}}\n")
+    out = tmp_path / "abl"
+    proc = subprocess.run([sys.executable, "-c", "from aecnav_cli.commands.cli import main; main()", "ablate",
+                           "--config", "configs/default.yaml", "--grid", str(grid), "--episodes", "2", "--seeds", "0,1",
+                           "--set", "sim.width=96", "--set", "sim.height=72", "--set", "nav.control.max_steps=40",
+                           "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "COLUMNS": "250"})
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "warning: the 4 episodes come from 1 house" in proc.stdout and "[bold" not in proc.stdout
+    rows = {r["variant"]: r for r in csv.DictReader((out / "table.csv").open())}
+    assert rows["full"]["n"] == rows["no gate"]["n"] == "4"
+    for name, slug in (("full", "full"), ("no gate", "no_gate")):
+        per_seed = [_episodes(out / "runs" / f"{slug}--seed{s}") for s in (0, 1)]
+        assert by_seed_of(rows[name]) == pytest.approx([np.mean([e["success"] for e in eps.values()]) for eps in per_seed])
