@@ -122,8 +122,9 @@ def load_grid(path: Path) -> GridFile:
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise AecnavError(f"{path}: variant names must be unique; repeated: {', '.join(dup)}")
-    if grid.seeds is not None and len(set(grid.seeds)) != len(grid.seeds):
-        raise AecnavError(f"{path}: seeds: each seed once; repeated: {', '.join(str(x) for x in sorted({x for x in grid.seeds if grid.seeds.count(x) > 1}))}")
+    repeated = sorted({x for x in grid.seeds or [] if grid.seeds.count(x) > 1})
+    if repeated:
+        raise AecnavError(f"{path}: seeds: each seed once; repeated: {', '.join(map(str, repeated))}")
     if grid.grid is not None and (not grid.grid.axes or any(not v for v in grid.grid.axes.values())):
         raise AecnavError(f"{path}: grid.axes needs at least one axis, each with at least one value")
     return grid
