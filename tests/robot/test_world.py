@@ -155,16 +155,19 @@ def test_the_first_frame_may_take_the_connect_timeout_and_a_later_stall_is_a_cle
     from .conftest import BridgeThread
 
     emulated_robot.set_goal(None)
-    camera = _SlowCamera(emulated_robot, 3.0)  # past the 2 s a step waits for its frame
+    # 4.5 s a frame: past the 2 s a step waits for its frame even after a turn as slow as 2.5 s
+    camera = _SlowCamera(emulated_robot, 4.5)
     bridge = BridgeThread(camera, frame_hz=20.0).start()
-    world = Go2World(Go2Settings(url=bridge.url, truth=True, connect_timeout_s=10.0))
+    world = Go2World(Go2Settings(url=bridge.url, truth=True, connect_timeout_s=12.0))
     try:
         assert go2_world.FRAME_WAIT_S < camera.delay_s < world.settings.connect_timeout_s
-        obs = world.reset(world.episodes()[0], 0)  # the first frame comes 3 s after the session starts
+        obs = world.reset(world.episodes()[0], 0)  # the first frame comes 4.5 s after the session starts
         assert obs.position_xy == pytest.approx([0.0, 0.0], abs=0.02)
         camera.slow = False
+        # the capture under way when the camera sped up still sleeps: wait for a frame taken after it
+        assert world.client.wait_frame(time.time_ns(), 10.0) is not None
         world.act(Action.TURN_LEFT)
-        camera.slow = True
+        camera.slow = True  # every capture started from now on comes 4.5 s later
         with pytest.raises(AecnavError, match=r"no fresh frame from the robot within 2 s \(link up"):
             world.act(Action.TURN_LEFT)
     finally:
