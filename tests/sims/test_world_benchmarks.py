@@ -57,3 +57,28 @@ def test_sim_speed_names_an_unknown_renderer_to_compare():
     out = subprocess.run([sys.executable, str(BENCH / "sim_speed.py"), "--compare", "raster,vulkan"],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "--compare: unknown renderer(s) ['vulkan']" in out.stderr
+
+
+def _last_json(args: list[str]) -> dict:
+    out = subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=600, cwd=BENCH.parent)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_renderer_diff_counts_fewer_differences_when_the_ray_caster_casts_every_pixel():
+    pytest.importorskip("moderngl")
+    from aecnav_plugins.sims.procedural.glcontext import gl_available
+
+    if not gl_available()[0]:
+        pytest.skip("the rasteriser needs OpenGL through EGL")
+    args = [str(BENCH / "renderer_diff.py"), "--layout", "flat", "--houses", "2", "--poses", "6"]
+    adaptive, exact = _last_json(args), _last_json(args + ["--every-pixel"])
+    assert adaptive["pixels"] == exact["pixels"] == 2 * 6 * 160 * 120
+    assert 0 <= exact["ids_differ"] <= adaptive["ids_differ"] < 0.01 * adaptive["pixels"]
+    assert sum(c for _, _, c in adaptive["pairs"]) <= adaptive["ids_differ"]
+
+
+def test_diagnostics_cost_times_every_step_of_the_episodes():
+    got = _last_json([str(BENCH / "diagnostics_cost.py"), "--episodes", "1", "--size", "96x72"])
+    assert got["steps"] > 0 and 0 < got["add_step_ms_median"] <= got["add_step_ms_p95"]
+    assert 0 < got["share_of_episode_cpu"] < 1
