@@ -202,7 +202,9 @@ def ablation_sections(out_dir: Path) -> str:
     parts.append(_img(plots.bars_png([r["variant"] for r in rows], {"SR": [100 * (r["sr"] or 0) for r in rows]},
                                      "SR per variant", "%"), "SR per variant"))
     base = rows[0]
-    parts += [f"<h2>Base run: {_e(base['variant'])}</h2>", run_sections(out_dir / base["folder"])]
+    seeds = manifest.get("seeds")
+    of_seed = f" (run.seed {seeds[0]}; the other seeds' runs are beside it in runs/)" if seeds else ""
+    parts += [f"<h2>Base run: {_e(base['variant'])}{_e(of_seed)}</h2>", run_sections(out_dir / base["folder"])]
     return "".join(parts)
 
 

@@ -85,7 +85,7 @@ def test_the_table_pools_the_seeds_and_pairs_each_episode_with_itself_under_the_
 def test_the_report_of_a_seeded_ablation_shows_the_seed_column(seeded):
     out, _ = seeded
     html = write_report(out).read_text()
-    assert SEED_COLUMN in html
+    assert SEED_COLUMN in html and "Base run: full (run.seed 0;" in html
 
 
 def test_the_grid_files_seeds_run_the_same_and_the_command_line_wins(tmp_path):
