@@ -286,14 +286,13 @@ def ablation_rows(out_dir: Path) -> list[dict[str, Any]]:
     manifest = json.loads((out_dir / MANIFEST).read_text())
     seeds = manifest.get("seeds")
 
-    def pooled(row: dict) -> dict[str, dict]:
-        """The row's episodes by key: the episode id, or with seeds ``<id>--seed<S>`` over every seed's run."""
-        if seeds is None:
-            return {e["episode_id"]: e for e in R.read_episodes(out_dir / row["folder"] / R.EPISODES_FILE)}
-        return {f"{e['episode_id']}--seed{sd}": e for sd, folder in zip(seeds, row["folders"])
-                for e in R.read_episodes(out_dir / folder / R.EPISODES_FILE)}
-
-    episodes = {r["folder"]: pooled(r) for r in manifest["rows"]}
+    # each row's runs, one per seed (one run without seeds), read once
+    by_seed = {r["folder"]: [R.read_episodes(out_dir / f / R.EPISODES_FILE) for f in r.get("folders") or [r["folder"]]]
+               for r in manifest["rows"]}
+    # a row's episodes by key: the episode id, or with seeds ``<id>--seed<S>`` over every seed's run
+    episodes = {folder: {e["episode_id"]: e for e in runs[0]} if seeds is None else
+                {f"{e['episode_id']}--seed{sd}": e for sd, run in zip(seeds, runs) for e in run}
+                for folder, runs in by_seed.items()}
     budgets = {r["folder"]: _budget(out_dir / r["folder"]) for r in manifest["rows"]}
     base_folder = manifest["rows"][0]["folder"]
     base = episodes[base_folder]
@@ -315,8 +314,7 @@ def ablation_rows(out_dir: Path) -> list[dict[str, Any]]:
             "d_sighting": None, "d_sighting_lo": None, "d_sighting_hi": None,
             "houses": len({str(base[k].get("scene_id")) for k in shared}) if shared else 0,
             "same_run_as": None if same_as == row["name"] else same_as,
-            "sr_by_seed": None if seeds is None else [
-                summarize_records(R.read_episodes(out_dir / f / R.EPISODES_FILE))["sr"] for f in row["folders"]],
+            "sr_by_seed": None if seeds is None else [summarize_records(run)["sr"] for run in by_seed[row["folder"]]],
         }
         if i > 0 and shared:
             houses = [str(base[k].get("scene_id")) for k in shared]

@@ -85,6 +85,9 @@ def test_grid_file_expands_base_variants_and_grid_cells(tmp_path):
     ("variants: [{name: a}, {name: a}]", "unique"),
     ("grid: {axes: {}}", "at least one axis"),
     ("variants: [oops", "not valid YAML"),
+    ("seeds: []", "seeds"),
+    ("seeds: [1, 1]", "each seed once"),
+    ("seeds: [a]", "seeds"),
 ])
 def test_bad_grid_files_fail_in_one_line(tmp_path, text, match):
     path = tmp_path / "grid.yaml"

@@ -118,16 +118,6 @@ def test_bad_seeds_are_one_line_errors(text, match):
     assert "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("text, match", [("seeds: []", "seeds"), ("seeds: [1, 1]", "each seed once"),
-                                         ("seeds: [a]", "seeds")])
-def test_bad_seeds_in_a_grid_file_are_one_line_errors(tmp_path, text, match):
-    path = tmp_path / "grid.yaml"
-    path.write_text(text)
-    with pytest.raises(AecnavError, match=match) as info:
-        load_grid(path)
-    assert "\n" not in str(info.value)
-
-
 def test_the_command_refuses_bad_seeds_before_running_anything(tmp_path):
     out = tmp_path / "never"
     proc = subprocess.run([sys.executable, "-c", "from aecnav_cli.commands.cli import main; main()", "ablate",

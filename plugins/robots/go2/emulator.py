@@ -121,13 +121,14 @@ class EmulatedRobot:
         """Place the robot at the start of the first episode asking for ``goal`` (None: episode 0).
 
         Returns False (and keeps the current scenario) when no episode has that goal."""
-        episodes = self._on_camera(self.world.episodes)  # generating a set builds houses: their GL context too
-        if goal is not None:
-            episodes = [e for e in episodes if e.object_category == goal]
-            if not episodes:
-                return False
-        ep = episodes[0]
-        scene = self._on_camera(lambda: self.world.scene(ep.scene_id))  # a house's renderer takes its thread's GL context
+        def pick() -> tuple[Any, Any] | None:  # in the camera's thread: a house's renderer takes that thread's GL context
+            episodes = [e for e in self.world.episodes() if goal is None or e.object_category == goal]
+            return (episodes[0], self.world.scene(episodes[0].scene_id)) if episodes else None
+
+        picked = self._on_camera(pick)
+        if picked is None:
+            return False
+        ep, scene = picked
         with self._lock:
             self.episode, self.goal = ep, ep.object_category
             self._scene = scene
